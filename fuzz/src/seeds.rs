@@ -3,7 +3,6 @@
 //! [`write_all`] writes them to `<dir>/<target>/<name>`; the `make_seeds` target calls it.
 
 use crate::join;
-use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use pcap_velodyne::encode::{
     BlockData, ChannelReturn, McapWriter, NavSatFix, PcapWriter, encode_data_packet,
     encode_position_packet, nmea_gprmc,
