@@ -61,7 +61,15 @@ fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
 }
 
 fn main() {
-    let quick = std::env::args().any(|a| a == "--quick");
+    let args: Vec<String> = std::env::args().collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    // `--only dbscan|sor|peers|row|kmeans` (repeatable) runs only those parts.
+    let only: Vec<&str> = args
+        .windows(2)
+        .filter(|w| w[0] == "--only")
+        .map(|w| w[1].as_str())
+        .collect();
+    let part = |name: &str| only.is_empty() || only.contains(&name);
     let threads = rayon::current_num_threads();
     let mut report = serde_json::Map::new();
     report.insert("threads".into(), threads.into());
@@ -70,86 +78,106 @@ fn main() {
         if quick { " (quick)" } else { "" }
     );
 
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
     // 1. DBSCAN and SOR on an unfiltered cloud.
     let n1 = if quick { 300_000 } else { 1_500_000 };
-    let s1 = scene::generate(&scene::SceneConfig {
-        trees: if quick { 1 } else { 3 },
-        apples_per_tree: 130,
-        apple_spacing: 0.0025,
-        target_points: n1,
-        seed: 7,
-        both_sides: true,
-    });
-    let pts = &s1.cloud.xyz;
-    let cfg = DbscanConfig::default();
-    let (t_db, labels) = time(5, || dbscan(pts, &cfg));
-    let nclusters = labels.iter().copied().max().unwrap_or(-1) + 1;
-    drop(labels);
-    let before = CUR.load(Ordering::Relaxed);
-    PEAK.store(before, Ordering::Relaxed);
-    let labels = dbscan(pts, &cfg);
-    let peak_extra = PEAK.load(Ordering::Relaxed) - before;
-    let bpp = peak_extra as f64 / pts.len() as f64;
-    drop(labels);
-    let sor = SorConfig::default();
-    let (t_sor, keep) = time(3, || statistical_outlier_removal(pts, &sor));
-    let kept = keep.iter().filter(|&&k| k).count();
-    println!(
-        "DBSCAN  {} pts: median {:.3} s, {} clusters, peak extra heap {:.1} B/pt (labels included)",
-        pts.len(),
-        t_db,
-        nclusters,
-        bpp
-    );
-    println!(
-        "SOR     {} pts: median {:.3} s, kept {}",
-        pts.len(),
-        t_sor,
-        kept
-    );
-    report.insert("dbscan_points".into(), pts.len().into());
-    report.insert("dbscan_s".into(), t_db.into());
-    report.insert("dbscan_clusters".into(), nclusters.into());
-    report.insert("dbscan_bytes_per_point".into(), bpp.into());
-    report.insert("sor_s".into(), t_sor.into());
-    report.insert("sor_kept".into(), kept.into());
-
-    // Peers on the same points.
-    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let py = std::env::var_os("FRUITCLOUD_PYTHON")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| root.join(".venv/bin/python"));
-    let tmp = std::env::temp_dir().join(format!("fruitcloud-bench-{}.f32", std::process::id()));
-    let bytes: Vec<u8> = pts.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
-    std::fs::write(&tmp, bytes).expect("write points");
-    let out = std::process::Command::new(&py)
-        .arg(root.join("benches/cluster/peers.py"))
-        .args([tmp.to_str().unwrap(), "0.03", "16", "20", "0"])
-        .output();
-    let _ = std::fs::remove_file(&tmp);
-    match out {
-        Ok(o) if o.status.success() => {
-            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
-            for (name, key, ours) in [
-                ("scikit-learn DBSCAN", "sklearn_dbscan_s", t_db),
-                ("Open3D DBSCAN", "open3d_dbscan_s", t_db),
-                ("scikit-learn SOR", "sklearn_sor_s", t_sor),
-                ("Open3D SOR", "open3d_sor_s", t_sor),
-            ] {
-                if let Some(t) = v.get(key).and_then(|x| x.as_f64()) {
-                    println!(
-                        "  {name:<22} {t:>8.3} s   fruitcloud ×{:.1} faster",
-                        t / ours
-                    );
-                }
-            }
-            if let Some(e) = v.get("open3d_error") {
-                println!("  Open3D: {e}");
-            }
-            report.insert("peers".into(), v);
+    if part("dbscan") || part("sor") || part("peers") {
+        let s1 = scene::generate(&scene::SceneConfig {
+            trees: if quick { 1 } else { 3 },
+            apples_per_tree: 130,
+            apple_spacing: 0.0025,
+            target_points: n1,
+            seed: 7,
+            both_sides: true,
+            incidence_reflectance: false,
+        });
+        let pts = &s1.cloud.xyz;
+        let mut t_db = f64::NAN;
+        let mut t_sor = f64::NAN;
+        if part("dbscan") {
+            let cfg = DbscanConfig::default();
+            let (t, labels) = time(7, || dbscan(pts, &cfg));
+            t_db = t;
+            let nclusters = labels.iter().copied().max().unwrap_or(-1) + 1;
+            drop(labels);
+            let before = CUR.load(Ordering::Relaxed);
+            PEAK.store(before, Ordering::Relaxed);
+            let labels = dbscan(pts, &cfg);
+            let peak_extra = PEAK.load(Ordering::Relaxed) - before;
+            let bpp = peak_extra as f64 / pts.len() as f64;
+            drop(labels);
+            println!(
+                "DBSCAN  {} pts: median {:.3} s, {} clusters, peak extra heap {:.1} B/pt (labels included)",
+                pts.len(),
+                t_db,
+                nclusters,
+                bpp
+            );
+            report.insert("dbscan_points".into(), pts.len().into());
+            report.insert("dbscan_s".into(), t_db.into());
+            report.insert("dbscan_clusters".into(), nclusters.into());
+            report.insert("dbscan_bytes_per_point".into(), bpp.into());
         }
-        Ok(o) => println!("  peers failed: {}", String::from_utf8_lossy(&o.stderr)),
-        Err(e) => println!("  peers not run ({}): {e}", py.display()),
+        if part("sor") {
+            let sor = SorConfig::default();
+            let (t, keep) = time(5, || statistical_outlier_removal(pts, &sor));
+            t_sor = t;
+            let kept = keep.iter().filter(|&&k| k).count();
+            let before = CUR.load(Ordering::Relaxed);
+            PEAK.store(before, Ordering::Relaxed);
+            drop(statistical_outlier_removal(pts, &sor));
+            let bpp = (PEAK.load(Ordering::Relaxed) - before) as f64 / pts.len() as f64;
+            println!(
+                "SOR     {} pts: median {:.3} s, kept {}, peak extra heap {:.1} B/pt",
+                pts.len(),
+                t_sor,
+                kept,
+                bpp
+            );
+            report.insert("sor_s".into(), t_sor.into());
+            report.insert("sor_kept".into(), kept.into());
+            report.insert("sor_bytes_per_point".into(), bpp.into());
+        }
+        if part("peers") {
+            // Peers on the same points, in the same run.
+            let py = std::env::var_os("FRUITCLOUD_PYTHON")
+                .map(std::path::PathBuf::from)
+                .unwrap_or_else(|| root.join(".venv/bin/python"));
+            let tmp =
+                std::env::temp_dir().join(format!("fruitcloud-bench-{}.f32", std::process::id()));
+            let bytes: Vec<u8> = pts.iter().flatten().flat_map(|v| v.to_le_bytes()).collect();
+            std::fs::write(&tmp, bytes).expect("write points");
+            let out = std::process::Command::new(&py)
+                .arg(root.join("benches/cluster/peers.py"))
+                .args([tmp.to_str().unwrap(), "0.03", "16", "20", "0"])
+                .output();
+            let _ = std::fs::remove_file(&tmp);
+            match out {
+                Ok(o) if o.status.success() => {
+                    let v: serde_json::Value =
+                        serde_json::from_slice(&o.stdout).unwrap_or_default();
+                    for (name, key, ours) in [
+                        ("scikit-learn DBSCAN", "sklearn_dbscan_s", t_db),
+                        ("Open3D DBSCAN", "open3d_dbscan_s", t_db),
+                        ("scikit-learn SOR", "sklearn_sor_s", t_sor),
+                        ("Open3D SOR", "open3d_sor_s", t_sor),
+                    ] {
+                        if let Some(t) = v.get(key).and_then(|x| x.as_f64()) {
+                            println!(
+                                "  {name:<22} {t:>8.3} s   fruitcloud ×{:.1} faster",
+                                t / ours
+                            );
+                        }
+                    }
+                    if let Some(e) = v.get("open3d_error") {
+                        println!("  Open3D: {e}");
+                    }
+                    report.insert("peers".into(), v);
+                }
+                Ok(o) => println!("  peers failed: {}", String::from_utf8_lossy(&o.stderr)),
+                Err(e) => println!("  peers not run ({}): {e}", py.display()),
+            }
+        }
     }
 
     // 2. The 5M-point row.
@@ -161,49 +189,54 @@ fn main() {
         target_points: n2,
         seed: 9,
         both_sides: true,
+        incidence_reflectance: true,
     });
-    let dcfg = DetectConfig {
-        fit_spheres: false,
-        ..DetectConfig::default()
-    };
-    let (t_row, out) = time(5, || detect(&s2.cloud, &dcfg, None).expect("detect"));
-    println!(
-        "Row     {} pts ({} apples): threshold+SOR+DBSCAN+features+split+FP median {:.3} s",
-        s2.cloud.len(),
-        s2.gt.len(),
-        t_row
-    );
-    for st in &out.summary.stages {
+    if part("row") {
+        let dcfg = DetectConfig {
+            fit_spheres: false,
+            ..DetectConfig::default()
+        };
+        let (t_row, out) = time(5, || detect(&s2.cloud, &dcfg, None).expect("detect"));
         println!(
-            "  {:<16} {:>9} → {:>9}  {:.3} s",
-            st.stage, st.n_in, st.n_out, st.seconds
+            "Row     {} pts ({} apples): threshold+SOR+DBSCAN+features+split+FP median {:.3} s",
+            s2.cloud.len(),
+            s2.gt.len(),
+            t_row
+        );
+        for st in &out.summary.stages {
+            println!(
+                "  {:<16} {:>9} → {:>9}  {:.3} s",
+                st.stage, st.n_in, st.n_out, st.seconds
+            );
+        }
+        println!("  detections {}", out.detections.len());
+        report.insert("row_points".into(), s2.cloud.len().into());
+        report.insert("row_s".into(), t_row.into());
+        report.insert(
+            "row_summary".into(),
+            serde_json::to_value(&out.summary).unwrap_or_default(),
         );
     }
-    println!("  detections {}", out.detections.len());
-    report.insert("row_points".into(), s2.cloud.len().into());
-    report.insert("row_s".into(), t_row.into());
-    report.insert(
-        "row_summary".into(),
-        serde_json::to_value(&out.summary).unwrap_or_default(),
-    );
 
     // 3. K-means on 500 points.
-    let cl: Vec<[f64; 3]> = s2.cloud.xyz[..500]
-        .iter()
-        .map(|p| p.map(f64::from))
-        .collect();
-    for k in 2..=4 {
-        let reps = 2000;
-        let mut ts = Vec::new();
-        for r in 0..reps {
-            let t = Instant::now();
-            let m = kmeans(&cl, k, r as u64);
-            ts.push(t.elapsed().as_secs_f64());
-            std::hint::black_box(m);
+    if part("kmeans") {
+        let cl: Vec<[f64; 3]> = s2.cloud.xyz[..500]
+            .iter()
+            .map(|p| p.map(f64::from))
+            .collect();
+        for k in 2..=4 {
+            let reps = 2000;
+            let mut ts = Vec::new();
+            for r in 0..reps {
+                let t = Instant::now();
+                let m = kmeans(&cl, k, r as u64);
+                ts.push(t.elapsed().as_secs_f64());
+                std::hint::black_box(m);
+            }
+            let med = median(ts) * 1e6;
+            println!("K-means 500 pts k={k}: median {med:.1} µs");
+            report.insert(format!("kmeans500_k{k}_us"), med.into());
         }
-        let med = median(ts) * 1e6;
-        println!("K-means 500 pts k={k}: median {med:.1} µs");
-        report.insert(format!("kmeans500_k{k}_us"), med.into());
     }
     let path = root.join("target/cluster-bench.json");
     let _ = std::fs::write(

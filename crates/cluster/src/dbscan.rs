@@ -1,5 +1,4 @@
-//! Exact, parallel, grid-based DBSCAN (P4 §2.3.3, METHODS §2 step 3) and the uniform cell grid
-//! shared with the outlier filter.
+//! Exact, parallel, grid-based DBSCAN (P4 §2.3.3, METHODS §2 step 3).
 //!
 //! ## Definition (the textbook one, as in scikit-learn)
 //! Two points p, q are neighbours when `‖p − q‖ ≤ ε` (**inclusive**, like scikit-learn's
@@ -12,25 +11,37 @@
 //! its expansion reaches first). Everything else is noise, label −1. Clusters are numbered
 //! 0, 1, … in increasing order of their lowest-index core point. Non-finite points are noise.
 //!
-//! Distances are evaluated exactly like scikit-learn's KD/ball tree: the f32 coordinates are
-//! widened to f64, `d² = ((Δx² + Δy²) + Δz²)` accumulated in f64 in x, y, z order and compared
-//! with `ε²` computed in f64, so points exactly ε apart are neighbours in both.
+//! Distances are decided exactly like scikit-learn's KD/ball tree: `d² = ((Δx² + Δy²) + Δz²)` of
+//! the f32 coordinates widened to f64, compared with `ε²` in f64, so points exactly ε apart are
+//! neighbours in both. For speed the squared distance is first computed in f32 (SIMD-friendly
+//! loops over SoA runs); its relative error is below 3·10⁻⁷ (each of the three differences,
+//! squares and sums rounds once), so a pair with `d²_f32 ≤ ε²(1 − 10⁻⁵)` is a neighbour and one
+//! with `d²_f32 > ε²(1 + 10⁻⁵)` is not; the rare pairs in between are re-decided in f64.
 //!
-//! ## Algorithm (Gunawan's grid DBSCAN, parallel with rayon)
-//! 1. Points are bucketed into cubic cells of side `s = ε/2·(1 + 1e-6)` (sorted by cell key).
-//!    The diagonal of a cell is `√3·s ≈ 0.87 ε < ε`, so all points of one cell are mutual
-//!    neighbours; a neighbour of a point lies at most 2 cells away on each axis (5³ cells).
-//! 2. Core points: a cell with ≥ `min_samples` points is all core; otherwise each point counts
-//!    neighbours in the 125 surrounding cells, stopping at `min_samples`.
+//! ## Algorithm (grid DBSCAN after Gunawan / Wang–Gu–Shun, parallel with rayon)
+//! 1. Points are sorted (radix sort by cell key) into cubic cells of side `s = ε/√3·(1 − 10⁻⁶)`
+//!    ([`crate::grid`]). The diagonal of a cell is below ε, so all points of one cell are mutual
+//!    neighbours, and a cell holding ≥ `min_samples` points is all core without a distance
+//!    test. A neighbour lies at most 2 cells away on each axis: the 5³ cells around a cell are
+//!    25 runs of consecutive sorted points (one per (x, y) column), found by forward-moving
+//!    pointers, not by hashing.
+//! 2. Core points: in the other cells each point counts its neighbours over the 25 runs, nearest
+//!    column first, stopping as soon as `min_samples` is reached.
 //! 3. Cores of one cell are connected (step 1), so clustering is a union–find over *cells*: two
-//!    cells with cores are joined when some pair of their cores is within ε (early exit). The
-//!    lock-free union–find links the larger root under the smaller, so the final partition does not
-//!    depend on the order in which threads merge.
+//!    cells with cores are joined when some pair of their cores is within ε (early exit; pairs
+//!    pruned by the bounding boxes of the cells' cores and skipped once both cells share a
+//!    root). The lock-free union–find links the larger root under the smaller, and the final
+//!    partition is the set of connected components, whatever the order of the merges.
 //! 4. Border points look for their lowest-index core neighbour.
 //!
-//! Extra memory: ~16 B/point while sorting, then ~25 B/point (sorted copy 12 B, permutation 4 B,
-//! flags 1 B, labels 2×4 B) plus ~30 B per occupied cell; measured by `benches/dbscan_memory`.
+//! Work is split into blocks of ~16k sorted points processed in parallel; every per-point result
+//! is a pure function of the input, so the output does not depend on the thread count.
+//!
+//! Extra memory: 16 B/point while sorting, then 16 B/point (sorted SoA copy and permutation),
+//! 1 B/point core flags, 4 B/point sorted labels, ~60 B per occupied cell, plus the returned
+//! labels (4 B) and core flags (1 B); measured by the `pipeline` benchmark (peak heap).
 
+use crate::grid::{self, SortedGrid, Walker};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -80,232 +91,6 @@ pub(crate) fn dist2(a: &[f32; 3], b: &[f32; 3]) -> f64 {
     let dy = f64::from(a[1]) - f64::from(b[1]);
     let dz = f64::from(a[2]) - f64::from(b[2]);
     dx * dx + dy * dy + dz * dz
-}
-
-// ---------------------------------------------------------------------------------------------
-// Uniform cell grid
-// ---------------------------------------------------------------------------------------------
-
-/// Points bucketed into cubic cells of side `cell`, sorted by cell (shared by DBSCAN and SOR).
-pub(crate) struct Grid {
-    /// Cell side [m].
-    pub cell: f64,
-    /// Lower corner of the finite points' box [m]; cell coordinate `c` spans
-    /// `lo + (c − MARGIN)·cell .. lo + (c − MARGIN + 1)·cell` (up to rounding).
-    pub lo: [f64; 3],
-    /// Sorted position → original index.
-    pub order: Vec<u32>,
-    /// Points in sorted order.
-    pub pts: Vec<[f32; 3]>,
-    /// Cell `c` holds sorted positions `starts[c]..starts[c + 1]`.
-    pub starts: Vec<u32>,
-    /// Integer cell coordinates (with a margin of `MARGIN` cells) of each cell.
-    pub coords: Vec<[u32; 3]>,
-    bits: [u32; 3],
-    table: Vec<u32>,
-    table_keys: Vec<u128>,
-    mask: usize,
-}
-
-pub(crate) const MARGIN: i64 = 4;
-const EMPTY: u32 = u32::MAX;
-
-#[inline]
-fn hash128(k: u128) -> u64 {
-    let x = (k as u64) ^ ((k >> 64) as u64).rotate_left(29);
-    x.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (x >> 31)
-}
-
-impl Grid {
-    /// Buckets the finite points of `points` into cells of side `cell`.
-    pub fn build(points: &[[f32; 3]], cell: f64) -> Grid {
-        let finite = |p: &[f32; 3]| p.iter().all(|v| v.is_finite());
-        let (lo, hi) = points
-            .par_chunks(1 << 14)
-            .map(|ch| {
-                let mut lo = [f64::INFINITY; 3];
-                let mut hi = [f64::NEG_INFINITY; 3];
-                for p in ch.iter().filter(|p| finite(p)) {
-                    for k in 0..3 {
-                        lo[k] = lo[k].min(f64::from(p[k]));
-                        hi[k] = hi[k].max(f64::from(p[k]));
-                    }
-                }
-                (lo, hi)
-            })
-            .reduce(
-                || ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
-                |a, b| {
-                    (
-                        [a.0[0].min(b.0[0]), a.0[1].min(b.0[1]), a.0[2].min(b.0[2])],
-                        [a.1[0].max(b.1[0]), a.1[1].max(b.1[1]), a.1[2].max(b.1[2])],
-                    )
-                },
-            );
-        let mut bits = [1u32; 3];
-        if lo[0].is_finite() {
-            for k in 0..3 {
-                let n = ((hi[k] - lo[k]) / cell).floor() as i64 + 2 * MARGIN + 1;
-                bits[k] = 64 - (n.max(1) as u64).leading_zeros();
-            }
-        }
-        let fits64 = bits.iter().sum::<u32>() <= 64;
-        let coord = move |p: &[f32; 3]| -> [u32; 3] {
-            let mut c = [0u32; 3];
-            for k in 0..3 {
-                c[k] = (((f64::from(p[k]) - lo[k]) / cell).floor() as i64 + MARGIN) as u32;
-            }
-            c
-        };
-        let pack = move |c: [u32; 3]| -> u128 {
-            (u128::from(c[0]) << (bits[1] + bits[2]))
-                | (u128::from(c[1]) << bits[2])
-                | u128::from(c[2])
-        };
-        // Sort (key, index): u64 keys when they fit (16 B/point), u128 otherwise.
-        let order: Vec<u32> = if fits64 {
-            let mut pairs: Vec<(u64, u32)> = points
-                .par_iter()
-                .enumerate()
-                .filter(|(_, p)| finite(p))
-                .map(|(i, p)| (pack(coord(p)) as u64, i as u32))
-                .collect();
-            pairs.par_sort_unstable();
-            pairs.iter().map(|p| p.1).collect()
-        } else {
-            let mut pairs: Vec<(u128, u32)> = points
-                .par_iter()
-                .enumerate()
-                .filter(|(_, p)| finite(p))
-                .map(|(i, p)| (pack(coord(p)), i as u32))
-                .collect();
-            pairs.par_sort_unstable();
-            pairs.iter().map(|p| p.1).collect()
-        };
-        // Cell boundaries.
-        let pts: Vec<[f32; 3]> = order.par_iter().map(|&i| points[i as usize]).collect();
-        let mut starts = Vec::new();
-        let mut coords = Vec::new();
-        let mut keys = Vec::new();
-        let mut prev: Option<u128> = None;
-        for (s, p) in pts.iter().enumerate() {
-            let c = coord(p);
-            let k = pack(c);
-            if prev != Some(k) {
-                starts.push(s as u32);
-                coords.push(c);
-                keys.push(k);
-                prev = Some(k);
-            }
-        }
-        starts.push(pts.len() as u32);
-        let cap = (keys.len() * 2).next_power_of_two().max(16);
-        let mask = cap - 1;
-        let mut table = vec![EMPTY; cap];
-        for (ci, &k) in keys.iter().enumerate() {
-            let mut h = hash128(k) as usize & mask;
-            while table[h] != EMPTY {
-                h = (h + 1) & mask;
-            }
-            table[h] = ci as u32;
-        }
-        Grid {
-            cell,
-            lo,
-            order,
-            pts,
-            starts,
-            coords,
-            bits,
-            table,
-            table_keys: keys,
-            mask,
-        }
-    }
-
-    /// Number of occupied cells.
-    pub fn n_cells(&self) -> usize {
-        self.coords.len()
-    }
-
-    /// Sorted positions of cell `c`.
-    #[inline]
-    pub fn range(&self, c: usize) -> std::ops::Range<usize> {
-        self.starts[c] as usize..self.starts[c + 1] as usize
-    }
-
-    #[inline]
-    fn pack(&self, c: [u32; 3]) -> u128 {
-        (u128::from(c[0]) << (self.bits[1] + self.bits[2]))
-            | (u128::from(c[1]) << self.bits[2])
-            | u128::from(c[2])
-    }
-
-    /// The cell at integer coordinates `c`, if occupied.
-    #[inline]
-    pub fn lookup(&self, c: [i64; 3]) -> Option<usize> {
-        if c.iter()
-            .zip(&self.bits)
-            .any(|(&v, &b)| v < 0 || v >= (1i64 << b))
-        {
-            return None;
-        }
-        let key = self.pack([c[0] as u32, c[1] as u32, c[2] as u32]);
-        let mut h = hash128(key) as usize & self.mask;
-        loop {
-            let ci = self.table[h];
-            if ci == EMPTY {
-                return None;
-            }
-            if self.table_keys[ci as usize] == key {
-                return Some(ci as usize);
-            }
-            h = (h + 1) & self.mask;
-        }
-    }
-
-    /// Occupied cells within `r` cells (Chebyshev) of cell `c`, in increasing cell order.
-    pub fn neighbours(&self, c: usize, r: i64, out: &mut Vec<u32>) {
-        out.clear();
-        let cc = self.coords[c];
-        for dx in -r..=r {
-            for dy in -r..=r {
-                for dz in -r..=r {
-                    let q = [
-                        i64::from(cc[0]) + dx,
-                        i64::from(cc[1]) + dy,
-                        i64::from(cc[2]) + dz,
-                    ];
-                    if let Some(n) = self.lookup(q) {
-                        out.push(n as u32);
-                    }
-                }
-            }
-        }
-    }
-
-    /// Occupied cells on the shell at Chebyshev distance exactly `r` of cell `c`.
-    pub fn shell(&self, c: usize, r: i64, out: &mut Vec<u32>) {
-        out.clear();
-        let cc = self.coords[c];
-        for dx in -r..=r {
-            for dy in -r..=r {
-                for dz in -r..=r {
-                    if dx.abs().max(dy.abs()).max(dz.abs()) != r {
-                        continue;
-                    }
-                    let q = [
-                        i64::from(cc[0]) + dx,
-                        i64::from(cc[1]) + dy,
-                        i64::from(cc[2]) + dz,
-                    ];
-                    if let Some(n) = self.lookup(q) {
-                        out.push(n as u32);
-                    }
-                }
-            }
-        }
-    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -398,6 +183,104 @@ pub fn dbscan(points: &[[f32; 3]], cfg: &DbscanConfig) -> Vec<i32> {
     dbscan_full(points, cfg).labels
 }
 
+/// Lower and upper f32 bounds around ε² outside which the f32 squared distance decides alone
+/// (its relative error is below 1e-6; see the module docs).
+#[derive(Clone, Copy)]
+struct Eps {
+    e2: f64,
+    lo: f32,
+    hi: f32,
+}
+
+impl Eps {
+    fn new(eps: f64) -> Eps {
+        let e2 = eps * eps;
+        if e2 < 1e-24 {
+            // f32 squares of such distances may underflow: decide every pair in f64.
+            return Eps {
+                e2,
+                lo: -1.0,
+                hi: f32::INFINITY,
+            };
+        }
+        Eps {
+            e2,
+            lo: (e2 * (1.0 - 1e-5)) as f32,
+            hi: (e2 * (1.0 + 1e-5)) as f32,
+        }
+    }
+}
+
+/// SoA view of a run of sorted points.
+#[derive(Clone, Copy)]
+struct Run<'a> {
+    x: &'a [f32],
+    y: &'a [f32],
+    z: &'a [f32],
+}
+
+impl<'a> Run<'a> {
+    #[inline]
+    fn of(g: &'a SortedGrid, r: std::ops::Range<usize>) -> Run<'a> {
+        Run {
+            x: &g.x[r.clone()],
+            y: &g.y[r.clone()],
+            z: &g.z[r],
+        }
+    }
+
+    /// Points of the run within ε of `p` (exact: f32 with an f64 re-check near ε).
+    #[inline]
+    fn count_within(&self, p: [f32; 3], e: Eps) -> usize {
+        let (mut sure, mut maybe) = (0u32, 0u32);
+        for ((&x, &y), &z) in self.x.iter().zip(self.y).zip(self.z) {
+            let (dx, dy, dz) = (x - p[0], y - p[1], z - p[2]);
+            let d = dx * dx + dy * dy + dz * dz;
+            sure += u32::from(d <= e.lo);
+            maybe += u32::from(d <= e.hi);
+        }
+        if sure == maybe {
+            return sure as usize;
+        }
+        (0..self.x.len())
+            .filter(|&i| dist2(&p, &[self.x[i], self.y[i], self.z[i]]) <= e.e2)
+            .count()
+    }
+
+    /// Whether some point of the run lies within ε of `p`.
+    #[inline]
+    fn any_within(&self, p: [f32; 3], e: Eps) -> bool {
+        self.count_within(p, e) > 0
+    }
+
+    /// Whether point `i` of the run lies within ε of `p`.
+    #[inline]
+    fn within(&self, i: usize, p: [f32; 3], e: Eps) -> bool {
+        let (dx, dy, dz) = (self.x[i] - p[0], self.y[i] - p[1], self.z[i] - p[2]);
+        let d = dx * dx + dy * dy + dz * dz;
+        d <= e.lo || (d <= e.hi && dist2(&p, &[self.x[i], self.y[i], self.z[i]]) <= e.e2)
+    }
+}
+
+#[inline]
+fn point(g: &SortedGrid, i: usize) -> [f32; 3] {
+    [g.x[i], g.y[i], g.z[i]]
+}
+
+/// Splits `v` into the consecutive sub-slices `v[b[0]..b[1]]`, `v[b[1]..b[2]]`, ….
+fn split_by<'a, T>(mut v: &'a mut [T], b: &[usize]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(b.len().saturating_sub(1));
+    for w in b.windows(2) {
+        let (head, tail) = v.split_at_mut(w[1] - w[0]);
+        out.push(head);
+        v = tail;
+    }
+    out
+}
+
+/// Sorted points per parallel work block.
+const BLOCK_POINTS: usize = 1 << 14;
+
 /// DBSCAN with core flags and counters.
 pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
     let n = points.len();
@@ -411,73 +294,115 @@ pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
             },
         };
     }
-    let eps2 = cfg.eps * cfg.eps;
+    let e = Eps::new(cfg.eps);
     let min_samples = cfg.min_samples;
-    let mut grid = Grid::build(points, cfg.eps * 0.5 * (1.0 + 1e-6));
-    let ncells = grid.n_cells();
+    // 1. Cells of side ε/√3 (shrunk by 1e-6): any two points of a cell are within ε.
+    let mut g = grid::build(points, cfg.eps / 3f64.sqrt() * (1.0 - 1e-6), 2);
+    let ncells = g.n_cells();
+    if ncells == 0 {
+        return DbscanResult {
+            labels: vec![-1; n],
+            core: vec![false; n],
+            stats: DbscanStats {
+                noise: n,
+                ..Default::default()
+            },
+        };
+    }
+    let bounds = grid::blocks(&g, BLOCK_POINTS);
+    let nblocks = bounds.len() - 1;
 
-    // 2. Core flags in sorted order.
+    // 2. Core flags per sorted position: a cell with ≥ min_samples points is all core; else
+    // each point counts its neighbours over the 25 column runs, nearest first, stopping at
+    // min_samples.
     let core_sorted: Vec<bool> = {
-        let g = &grid;
-        (0..ncells)
+        let g = &g;
+        let bounds = &bounds;
+        (0..nblocks)
             .into_par_iter()
-            .flat_map_iter(|c| {
-                let r = g.range(c);
-                let dense = r.len() >= min_samples;
-                let mut nb = Vec::new();
-                if !dense {
-                    g.neighbours(c, 2, &mut nb);
-                }
-                r.map(move |i| {
-                    if dense {
-                        return true;
+            .flat_map_iter(|b| {
+                let (c0, c1) = (bounds[b], bounds[b + 1]);
+                let mut out = Vec::with_capacity(g.starts[c1] as usize - g.starts[c0] as usize);
+                let mut w = Walker::new(g, 2, c0);
+                for c in c0..c1 {
+                    let r = g.range(c);
+                    if r.len() >= min_samples {
+                        out.extend(std::iter::repeat_n(true, r.len()));
+                        continue;
                     }
-                    let p = &g.pts[i];
-                    let mut count = 0usize;
-                    for &d in &nb {
-                        for q in &g.pts[g.range(d as usize)] {
-                            if dist2(p, q) <= eps2 {
-                                count += 1;
-                                if count >= min_samples {
-                                    return true;
-                                }
+                    w.seek(c);
+                    let within_reach: usize = (0..w.columns())
+                        .map(|j| (g.starts[w.hi[j]] - g.starts[w.lo[j]]) as usize)
+                        .sum();
+                    if within_reach < min_samples {
+                        // Too few points in the 5³ cells for any of them to be core.
+                        out.extend(std::iter::repeat_n(false, r.len()));
+                        continue;
+                    }
+                    for i in r {
+                        let p = point(g, i);
+                        let mut count = 0;
+                        let mut core = false;
+                        for j in 0..w.columns() {
+                            let run =
+                                Run::of(g, g.starts[w.lo[j]] as usize..g.starts[w.hi[j]] as usize);
+                            count += run.count_within(p, e);
+                            if count >= min_samples {
+                                core = true;
+                                break;
                             }
                         }
+                        out.push(core);
                     }
-                    false
-                })
+                }
+                out.into_iter()
             })
             .collect()
     };
 
     // Put the cores of each cell first (stable), so cell c's cores are starts[c]..+ncore[c].
-    let mut ncore = vec![0u32; ncells];
-    {
-        let mut tmp_o: Vec<u32> = Vec::new();
-        let mut tmp_p: Vec<[f32; 3]> = Vec::new();
-        for (c, nc) in ncore.iter_mut().enumerate() {
-            let r = grid.range(c);
-            let k = core_sorted[r.clone()].iter().filter(|&&b| b).count();
-            *nc = k as u32;
-            if k == 0 || k == r.len() {
-                continue;
-            }
-            tmp_o.clear();
-            tmp_p.clear();
-            for pass in [true, false] {
-                for i in r.clone() {
-                    if core_sorted[i] == pass {
-                        tmp_o.push(grid.order[i]);
-                        tmp_p.push(grid.pts[i]);
+    let ncore: Vec<u32> = {
+        let pb: Vec<usize> = bounds.iter().map(|&c| g.starts[c] as usize).collect();
+        let starts = &g.starts;
+        let bounds = &bounds;
+        let core_sorted = &core_sorted;
+        split_by(&mut g.order, &pb)
+            .into_par_iter()
+            .zip(split_by(&mut g.x, &pb))
+            .zip(split_by(&mut g.y, &pb))
+            .zip(split_by(&mut g.z, &pb))
+            .enumerate()
+            .flat_map_iter(|(b, (((o, x), y), z))| {
+                let base = pb[b];
+                let mut tmp: Vec<(u32, f32, f32, f32)> = Vec::new();
+                let mut nc = Vec::with_capacity(bounds[b + 1] - bounds[b]);
+                for c in bounds[b]..bounds[b + 1] {
+                    let r = starts[c] as usize..starts[c + 1] as usize;
+                    let k = core_sorted[r.clone()].iter().filter(|&&v| v).count();
+                    nc.push(k as u32);
+                    if k == 0 || k == r.len() {
+                        continue;
+                    }
+                    tmp.clear();
+                    for pass in [true, false] {
+                        for i in r.clone() {
+                            if core_sorted[i] == pass {
+                                let l = i - base;
+                                tmp.push((o[l], x[l], y[l], z[l]));
+                            }
+                        }
+                    }
+                    for (t, i) in tmp.iter().zip(r) {
+                        let l = i - base;
+                        (o[l], x[l], y[l], z[l]) = *t;
                     }
                 }
-            }
-            grid.order[r.clone()].copy_from_slice(&tmp_o);
-            grid.pts[r].copy_from_slice(&tmp_p);
-        }
-    }
+                nc.into_iter()
+            })
+            .collect()
+    };
     drop(core_sorted);
-    let g = &grid;
+    let g = &g;
     let ncore = &ncore;
     let cores = |c: usize| g.starts[c] as usize..g.starts[c] as usize + ncore[c] as usize;
 
@@ -485,17 +410,19 @@ pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
     let core_box: Vec<[f32; 6]> = (0..ncells)
         .into_par_iter()
         .map(|c| {
-            let mut b = [f32::INFINITY; 6];
-            b[3..].fill(f32::NEG_INFINITY);
-            for p in &g.pts[cores(c)] {
+            let mut bx = [f32::INFINITY, f32::INFINITY, f32::INFINITY, 0.0, 0.0, 0.0];
+            bx[3..].fill(f32::NEG_INFINITY);
+            for i in cores(c) {
+                let p = point(g, i);
                 for k in 0..3 {
-                    b[k] = b[k].min(p[k]);
-                    b[k + 3] = b[k + 3].max(p[k]);
+                    bx[k] = bx[k].min(p[k]);
+                    bx[k + 3] = bx[k + 3].max(p[k]);
                 }
             }
-            b
+            bx
         })
         .collect();
+    // Squared gap between two boxes, rounded down a little (a lower bound, used to prune only).
     let box_gap2 = |a: &[f32; 6], b: &[f32; 6]| -> f64 {
         let mut s = 0.0;
         for k in 0..3 {
@@ -505,45 +432,54 @@ pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
                 s += gap * gap;
             }
         }
-        s
+        s * (1.0 - 1e-9)
     };
 
-    // 3. Union–find over cells with cores.
+    // 3. Union–find over cells with cores; cores of a cell are connected by construction.
     let uf = UnionFind::new(ncells);
-    (0..ncells)
-        .into_par_iter()
-        .for_each_init(Vec::new, |nb, c| {
+    (0..nblocks).into_par_iter().for_each(|b| {
+        let (c0, c1) = (bounds[b], bounds[b + 1]);
+        let mut w = Walker::new(g, 2, c0);
+        // Each pair once, from its lower cell: the centre column and those after it in key order.
+        let forward: Vec<usize> = (0..w.columns()).filter(|&j| w.offset(j) >= 0).collect();
+        for c in c0..c1 {
             if ncore[c] == 0 {
-                return;
+                continue;
             }
-            g.neighbours(c, 2, nb);
-            for &d in nb.iter() {
-                let d = d as usize;
-                if d <= c
-                    || ncore[d] == 0
-                    || box_gap2(&core_box[c], &core_box[d]) > eps2
-                    || uf.find(c as u32) == uf.find(d as u32)
-                {
-                    continue;
-                }
-                let bd = &core_box[d];
-                let connected = g.pts[cores(c)].iter().any(|p| {
-                    // Only cores of c within ε of d's core box can reach d.
-                    let pb = [p[0], p[1], p[2], p[0], p[1], p[2]];
-                    box_gap2(&pb, bd) <= eps2 && g.pts[cores(d)].iter().any(|q| dist2(p, q) <= eps2)
-                });
-                if connected {
-                    uf.union(c as u32, d as u32);
+            w.seek(c);
+            let rc = Run::of(g, cores(c));
+            for &j in &forward {
+                for d in w.lo[j].max(c + 1)..w.hi[j] {
+                    if ncore[d] == 0
+                        || box_gap2(&core_box[c], &core_box[d]) > e.e2
+                        || uf.find(c as u32) == uf.find(d as u32)
+                    {
+                        continue;
+                    }
+                    let bd = &core_box[d];
+                    let rd = Run::of(g, cores(d));
+                    let connected = (0..rc.x.len()).any(|i| {
+                        let p = [rc.x[i], rc.y[i], rc.z[i]];
+                        let pb = [p[0], p[1], p[2], p[0], p[1], p[2]];
+                        box_gap2(&pb, bd) <= e.e2 && rd.any_within(p, e)
+                    });
+                    if connected {
+                        uf.union(c as u32, d as u32);
+                    }
                 }
             }
-        });
+        }
+    });
 
-    // Cluster numbering by lowest original index of a core point.
+    // Cluster numbering by lowest input index of a core point.
     let cell_min: Vec<u32> = (0..ncells)
         .into_par_iter()
         .map(|c| g.order[cores(c)].iter().copied().min().unwrap_or(u32::MAX))
         .collect();
-    let roots: Vec<u32> = (0..ncells as u32).map(|c| uf.find(c)).collect();
+    let roots: Vec<u32> = (0..ncells as u32)
+        .into_par_iter()
+        .map(|c| uf.find(c))
+        .collect();
     let mut comp_min = vec![u32::MAX; ncells];
     for c in 0..ncells {
         let r = roots[c] as usize;
@@ -561,44 +497,49 @@ pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
     let cell_cluster: Vec<i32> = (0..ncells)
         .map(|c| cluster_of_root[roots[c] as usize])
         .collect();
-    drop((roots, comp_min, cell_min));
+    drop((roots, comp_min, cell_min, cluster_of_root, core_box));
 
     // 4. Labels in sorted order; border points take their lowest-index core neighbour's cluster.
-    let sorted_labels: Vec<i32> = (0..ncells)
+    let cell_cluster = &cell_cluster;
+    let sorted_labels: Vec<i32> = (0..nblocks)
         .into_par_iter()
-        .flat_map_iter(|c| {
-            let r = g.range(c);
-            let nc = ncore[c] as usize;
-            let mut nb = Vec::new();
-            if nc < r.len() {
-                g.neighbours(c, 2, &mut nb);
-            }
-            let own = cell_cluster[c];
-            let cell_cluster = &cell_cluster;
-            r.enumerate().map(move |(j, i)| {
-                if j < nc {
-                    return own;
+        .flat_map_iter(|b| {
+            let (c0, c1) = (bounds[b], bounds[b + 1]);
+            let mut out = Vec::with_capacity(g.starts[c1] as usize - g.starts[c0] as usize);
+            let mut w = Walker::new(g, 2, c0);
+            for c in c0..c1 {
+                let r = g.range(c);
+                let nc = ncore[c] as usize;
+                out.extend(std::iter::repeat_n(cell_cluster[c], nc));
+                if nc == r.len() {
+                    continue;
                 }
-                let p = &g.pts[i];
-                let mut best = (u32::MAX, -1i32);
-                for &d in &nb {
-                    let d = d as usize;
-                    let rc = cores(d);
-                    for (q, &oi) in g.pts[rc.clone()].iter().zip(&g.order[rc]) {
-                        if oi < best.0 && dist2(p, q) <= eps2 {
-                            best = (oi, cell_cluster[d]);
+                w.seek(c);
+                for i in r.start + nc..r.end {
+                    let p = point(g, i);
+                    let mut best = (u32::MAX, -1i32);
+                    for j in 0..w.columns() {
+                        for d in w.lo[j]..w.hi[j] {
+                            let rc = cores(d);
+                            let run = Run::of(g, rc.clone());
+                            for (t, &oi) in g.order[rc].iter().enumerate() {
+                                if oi < best.0 && run.within(t, p, e) {
+                                    best = (oi, cell_cluster[d]);
+                                }
+                            }
                         }
                     }
+                    out.push(best.1);
                 }
-                best.1
-            })
+            }
+            out.into_iter()
         })
         .collect();
 
     let mut labels = vec![-1i32; n];
     let mut core = vec![false; n];
-    for (c, &nc) in ncore.iter().enumerate() {
-        let nc = nc as usize;
+    for c in 0..ncells {
+        let nc = ncore[c] as usize;
         for (j, i) in g.range(c).enumerate() {
             let oi = g.order[i] as usize;
             labels[oi] = sorted_labels[i];

@@ -78,35 +78,37 @@ pub fn kmeans(points: &[[f64; 3]], k: usize, seed: u64) -> KMeans {
     let mut iterations = 0;
     let mut sums = vec![[0.0f64; 3]; k];
     let mut counts = vec![0usize; k];
-    loop {
+    // One pass per Lloyd iteration: assign each point and accumulate the sums of the new
+    // clusters (and the inertia against the current centroids) at the same time.
+    let inertia = loop {
         iterations += 1;
         let mut changed = false;
+        let mut inertia = 0.0;
+        sums.iter_mut().for_each(|s| *s = [0.0; 3]);
+        counts.iter_mut().for_each(|c| *c = 0);
         for (l, p) in labels.iter_mut().zip(points) {
-            let mut best = 0u32;
+            let mut best = 0usize;
             let mut bd = d2(p, &centroids[0]);
             for (j, c) in centroids.iter().enumerate().skip(1) {
                 let d = d2(p, c);
                 if d < bd {
                     bd = d;
-                    best = j as u32;
+                    best = j;
                 }
             }
-            if *l != best {
-                *l = best;
+            inertia += bd;
+            if *l != best as u32 {
+                *l = best as u32;
                 changed = true;
             }
-        }
-        if !changed || iterations >= MAX_ITER {
-            break;
-        }
-        sums.iter_mut().for_each(|s| *s = [0.0; 3]);
-        counts.iter_mut().for_each(|c| *c = 0);
-        for (&l, p) in labels.iter().zip(points) {
-            let s = &mut sums[l as usize];
+            let s = &mut sums[best];
             s[0] += p[0];
             s[1] += p[1];
             s[2] += p[2];
-            counts[l as usize] += 1;
+            counts[best] += 1;
+        }
+        if !changed || iterations >= MAX_ITER {
+            break inertia;
         }
         for j in 0..k {
             if counts[j] > 0 {
@@ -114,12 +116,7 @@ pub fn kmeans(points: &[[f64; 3]], k: usize, seed: u64) -> KMeans {
                 centroids[j] = [sums[j][0] / c, sums[j][1] / c, sums[j][2] / c];
             }
         }
-    }
-    let inertia = labels
-        .iter()
-        .zip(points)
-        .map(|(&l, p)| d2(p, &centroids[l as usize]))
-        .sum();
+    };
     KMeans {
         labels,
         centroids,

@@ -15,6 +15,7 @@ pub mod eval;
 pub mod features;
 pub mod filter;
 pub mod fp;
+mod grid;
 pub mod kmeans;
 pub mod pipeline;
 pub mod sor;

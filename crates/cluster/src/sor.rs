@@ -6,16 +6,24 @@
 //! σ the sample standard deviation (n − 1) of all `d̄`, a point is kept when
 //! `d̄(p) ≤ μ + α·σ` (k = 20, α = 0 in the thesis: every point sparser than average goes).
 //!
-//! Exact kNN on a uniform grid: each query searches the cells within Chebyshev radius R of its
-//! cell (R = 1 first) and accepts its k best when the k-th distance does not exceed the distance
-//! from the query to the boundary of the searched cube; otherwise R grows. Distances are computed
-//! in f64 from the f32 inputs. The cell side is chosen so that a typical point's cell holds about
-//! k/3 points (estimated from a subsample, unbiasedly); it affects speed only, never the result.
-//! Memory: the grid (~20 B/point) plus one f64 per point, no n×k matrix. With fewer than k + 1
-//! points, all other points are the neighbours. Non-finite points are dropped (mask false) and
+//! Exact kNN on a uniform grid ([`crate::grid`], points sorted by cell): the queries of a cell
+//! share one candidate set, the 3³ cells around it gathered as 9 runs of sorted points (SoA).
+//! Each query computes its f32 squared distances to all candidates (a vectorised loop), selects
+//! its k smallest among those under a threshold guessed from the previous query of the cell,
+//! then re-ranks in f64 every candidate within `(1 + 3·10⁻⁵)` of the f32 k-th value — a superset
+//! of the true k nearest, since the f32 error is below 10⁻⁵ relative — so the neighbours and
+//! their distances are exactly the f64 ones. The result is accepted when the k-th distance does
+//! not exceed the distance from the query to the boundary of the searched cube; otherwise the
+//! cube grows (radius 2, 3 cells), and beyond that a k-d tree answers. The cell side is chosen
+//! so that a typical point's cell holds about k points (estimated from a subsample,
+//! unbiasedly); it affects speed only, never the result.
+//! Memory: the grid (16 B/point, 16 B/point more while sorting) plus one f64 per point and the
+//! output mask, no n×k matrix. With fewer than k + 1 points, all other points are the
+//! neighbours. Non-finite points are dropped (mask false) and
 //! take no part in μ and σ.
 
-use crate::dbscan::{Grid, MARGIN, dist2};
+use crate::dbscan::dist2;
+use crate::grid::{self, SortedGrid, Walker};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -102,7 +110,7 @@ pub fn sor_full(points: &[[f32; 3]], cfg: &SorConfig) -> SorResult {
     }
     let k = cfg.k.min(n_finite - 1);
     let cell = auto_cell(points, k);
-    let grid = Grid::build(points, cell);
+    let grid = grid::build(points, cell, MAX_RING);
     let sorted_mean = knn_mean_distances(&grid, k, n_finite);
     let mut mean_dist = vec![f64::NAN; n];
     for (i, &m) in sorted_mean.iter().enumerate() {
@@ -132,7 +140,8 @@ pub fn sor_full(points: &[[f32; 3]], cfg: &SorConfig) -> SorResult {
     }
 }
 
-/// A cell side where a typical point's cell holds about k/3 points.
+/// A cell side where a typical point's cell holds about k points (so that the 3³ cells around it usually hold the k nearest
+/// even in the clumpy clouds left by the reflectance threshold).
 fn auto_cell(points: &[[f32; 3]], k: usize) -> f64 {
     let finite: Vec<[f32; 3]> = {
         let step = (points.len() / 16384).max(1);
@@ -154,7 +163,7 @@ fn auto_cell(points: &[[f32; 3]], k: usize) -> f64 {
         }
     }
     let ext: Vec<f64> = (0..3).map(|a| (hi[a] - lo[a]).max(1e-6)).collect();
-    let target = (k as f64 / 3.0).max(2.0);
+    let target = (k as f64).max(2.0);
     let mut cell = (ext[0] * ext[1] * ext[2] / n_total * target)
         .cbrt()
         .max(1e-6);
@@ -191,30 +200,34 @@ fn auto_cell(points: &[[f32; 3]], k: usize) -> f64 {
 }
 
 /// Mean kNN distance per sorted position.
-fn knn_mean_distances(g: &Grid, k: usize, n_finite: usize) -> Vec<f64> {
-    let ncells = g.n_cells();
-    let mut out: Vec<f64> = (0..ncells)
+fn knn_mean_distances(g: &SortedGrid, k: usize, n_finite: usize) -> Vec<f64> {
+    let bounds = grid::blocks(g, 1 << 13);
+    let mut out: Vec<f64> = (0..bounds.len() - 1)
         .into_par_iter()
-        .flat_map_iter(|c| cell_queries(g, c, k, n_finite).into_iter())
+        .flat_map_iter(|b| block_queries(g, bounds[b], bounds[b + 1], k, n_finite).into_iter())
         .collect();
     // Points isolated beyond MAX_RING cells: exact kNN on a k-d tree of f64 positions.
     let pending: Vec<usize> = (0..out.len()).filter(|&i| out[i].is_nan()).collect();
     if !pending.is_empty() {
-        let pts64: Vec<[f64; 3]> = g.pts.iter().map(|p| p.map(f64::from)).collect();
+        let pts64: Vec<[f64; 3]> = (0..g.order.len())
+            .map(|i| [g.x[i], g.y[i], g.z[i]].map(f64::from))
+            .collect();
         let tree: kiddo::ImmutableKdTree<f64, 3> = kiddo::ImmutableKdTree::new_from_slice(&pts64);
         let q = std::num::NonZero::new(k + 1).expect("k + 1 > 0");
         let res: Vec<f64> = pending
             .par_iter()
             .map(|&i| {
                 let nn = tree.nearest_n::<kiddo::SquaredEuclidean>(&pts64[i], q);
+                let p = [g.x[i], g.y[i], g.z[i]];
                 let mut d: Vec<f64> = Vec::with_capacity(k + 1);
                 let mut self_seen = false;
                 for m in &nn {
-                    if m.item as usize == i && !self_seen {
+                    let j = m.item as usize;
+                    if j == i && !self_seen {
                         self_seen = true;
                         continue;
                     }
-                    d.push(dist2(&g.pts[i], &g.pts[m.item as usize]));
+                    d.push(dist2(&p, &[g.x[j], g.y[j], g.z[j]]));
                 }
                 d.sort_by(f64::total_cmp);
                 d.truncate(k);
@@ -231,70 +244,221 @@ fn knn_mean_distances(g: &Grid, k: usize, n_finite: usize) -> Vec<f64> {
 /// Rings searched on the grid before a query falls back to the k-d tree.
 const MAX_RING: i64 = 3;
 
-fn cell_queries(g: &Grid, c: usize, k: usize, n_finite: usize) -> Vec<f64> {
-    let r0 = g.range(c);
-    let mut out = vec![f64::NAN; r0.len()];
-    let mut pending: Vec<usize> = (0..r0.len()).collect();
-    let mut cand: Vec<[f32; 3]> = Vec::new();
-    let mut cand_idx: Vec<u32> = Vec::new();
-    let mut nb = Vec::new();
-    let mut best = vec![f64::INFINITY; k];
-    let cc = g.coords[c];
-    let mut radius: i64 = 0;
-    while !pending.is_empty() && radius < MAX_RING {
-        radius += 1;
-        if radius == 1 {
-            g.neighbours(c, 1, &mut nb);
+/// Relative bound on the error of an f32 squared distance (see `dbscan`'s module docs), widened.
+const F32_REL: f32 = 1e-5;
+
+/// Candidates of one search: SoA coordinates and sorted positions.
+#[derive(Default)]
+struct Candidates {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    z: Vec<f32>,
+    idx: Vec<u32>,
+}
+
+impl Candidates {
+    fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        self.idx.clear();
+    }
+
+    fn push_run(&mut self, g: &SortedGrid, r: std::ops::Range<usize>) {
+        self.x.extend_from_slice(&g.x[r.clone()]);
+        self.y.extend_from_slice(&g.y[r.clone()]);
+        self.z.extend_from_slice(&g.z[r.clone()]);
+        self.idx.extend(r.map(|i| i as u32));
+    }
+
+    fn len(&self) -> usize {
+        self.idx.len()
+    }
+}
+
+/// Scratch buffers of one query.
+#[derive(Default)]
+struct Scratch {
+    d2: Vec<f32>,
+    small: Vec<(f32, u32)>,
+    exact: Vec<f64>,
+}
+
+/// Exact k-th squared distance and mean kNN distance of the point at sorted position `i` among
+/// `cand` (which holds `i` itself), or None when `cand` holds fewer than k other points.
+/// `tau` is a guess of the f32 k-th squared distance, updated for the next query.
+fn knn_among(
+    g: &SortedGrid,
+    i: usize,
+    cand: &Candidates,
+    k: usize,
+    tau: &mut f32,
+    s: &mut Scratch,
+) -> Option<(f64, f64)> {
+    if cand.len() <= k {
+        return None;
+    }
+    let p = [g.x[i], g.y[i], g.z[i]];
+    s.d2.clear();
+    s.d2.extend(
+        cand.x
+            .iter()
+            .zip(&cand.y)
+            .zip(&cand.z)
+            .map(|((&x, &y), &z)| {
+                let (dx, dy, dz) = (x - p[0], y - p[1], z - p[2]);
+                dx * dx + dy * dy + dz * dz
+            }),
+    );
+    // The k smallest f32 values (the point itself excluded) below a threshold guess.
+    // No guess yet (first query of a cell): select among all candidates.
+    let mut t = if *tau > 0.0 { *tau } else { f32::INFINITY };
+    loop {
+        s.small.clear();
+        s.small.extend(
+            s.d2.iter()
+                .zip(&cand.idx)
+                .filter(|&(&d, &j)| d <= t && j as usize != i)
+                .map(|(&d, &j)| (d, j)),
+        );
+        if s.small.len() >= k || !t.is_finite() {
+            break;
+        }
+        t = if t < f32::MAX / 8.0 {
+            t * 4.0
         } else {
-            g.shell(c, radius, &mut nb);
+            f32::INFINITY
+        };
+    }
+    if s.small.len() < k {
+        return None;
+    }
+    s.small
+        .select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
+    let tk = s.small[k - 1].0;
+    *tau = tk * 1.5;
+    // Unambiguous (the usual case): no other candidate within the f32 error band around the
+    // k-th value, so the k smallest f32 values are the k nearest in f64 too.
+    let band_lo = tk * (1.0 - 3.0 * F32_REL);
+    let lim = tk * (1.0 + 3.0 * F32_REL);
+    if lim <= t
+        && s.small
+            .iter()
+            .filter(|v| v.0 > band_lo && v.0 <= lim)
+            .count()
+            == 1
+    {
+        let mut kth = 0.0f64;
+        let mut sum = 0.0f64;
+        for v in &s.small[..k] {
+            let j = v.1 as usize;
+            let d = dist2(&p, &[g.x[j], g.y[j], g.z[j]]);
+            kth = kth.max(d);
+            sum += d.sqrt();
         }
-        for &d in &nb {
-            let rd = g.range(d as usize);
-            cand.extend_from_slice(&g.pts[rd.clone()]);
-            cand_idx.extend(rd.map(|i| i as u32));
+        return Some((kth, sum / k as f64));
+    }
+    // Every true k-nearest neighbour has f32 distance ≤ tk·(1 + 3δ): re-rank those in f64.
+    s.exact.clear();
+    if lim <= t {
+        s.exact
+            .extend(s.small.iter().filter(|v| v.0 <= lim).map(|v| {
+                let j = v.1 as usize;
+                dist2(&p, &[g.x[j], g.y[j], g.z[j]])
+            }));
+    } else {
+        s.exact.extend(
+            s.d2.iter()
+                .zip(&cand.idx)
+                .filter(|&(&d, &j)| d <= lim && j as usize != i)
+                .map(|(_, &j)| {
+                    let j = j as usize;
+                    dist2(&p, &[g.x[j], g.y[j], g.z[j]])
+                }),
+        );
+    }
+    s.exact.sort_unstable_by(f64::total_cmp);
+    let kth = s.exact[k - 1];
+    let mean = s.exact[..k].iter().map(|d| d.sqrt()).sum::<f64>() / k as f64;
+    Some((kth, mean))
+}
+
+/// Distance from `p` to the boundary of the cube of cells within `radius` of cell `cc` [m],
+/// shrunk against the rounding of the cell assignment.
+fn cube_margin(g: &SortedGrid, cc: [i64; 3], radius: i64, p: [f32; 3]) -> f64 {
+    let mut m = f64::INFINITY;
+    for a in 0..3 {
+        let c0 = cc[a] - g.reach - radius;
+        let lo = g.lo[a] + c0 as f64 * g.cell;
+        let hi = g.lo[a] + (c0 + 2 * radius + 1) as f64 * g.cell;
+        let x = f64::from(p[a]);
+        m = m.min(x - lo).min(hi - x);
+    }
+    m - 1e-9 * g.cell
+}
+
+fn block_queries(g: &SortedGrid, c0: usize, c1: usize, k: usize, n_finite: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(g.starts[c1] as usize - g.starts[c0] as usize);
+    let mut w = Walker::new(g, 1, c0);
+    let mut cand = Candidates::default();
+    let mut s = Scratch::default();
+    let mut pending: Vec<usize> = Vec::new();
+    // Threshold guess carried from query to query (neighbouring cells have similar densities).
+    let mut tau = 0.0f32;
+    for c in c0..c1 {
+        w.seek(c);
+        cand.clear();
+        for j in 0..w.columns() {
+            cand.push_run(g, g.starts[w.lo[j]] as usize..g.starts[w.hi[j]] as usize);
         }
-        let everything = cand.len() >= n_finite;
-        // Cube searched: cells cc−R ..= cc+R on each axis.
-        let mut box_lo = [0.0; 3];
-        let mut box_hi = [0.0; 3];
-        for a in 0..3 {
-            let c0 = i64::from(cc[a]) - MARGIN - radius;
-            box_lo[a] = g.lo[a] + c0 as f64 * g.cell;
-            box_hi[a] = g.lo[a] + (c0 + 2 * radius + 1) as f64 * g.cell;
-        }
-        pending.retain(|&j| {
-            let i = r0.start + j;
-            let p = &g.pts[i];
-            best.iter_mut().for_each(|b| *b = f64::INFINITY);
-            for (q, &qi) in cand.iter().zip(&cand_idx) {
-                let d = dist2(p, q);
-                if d < best[k - 1] && qi as usize != i {
-                    let mut pos = k - 1;
-                    while pos > 0 && best[pos - 1] > d {
-                        best[pos] = best[pos - 1];
-                        pos -= 1;
-                    }
-                    best[pos] = d;
+        let cc = g.coords(c);
+        let base = out.len();
+        pending.clear();
+        for i in g.range(c) {
+            let everything = cand.len() >= n_finite;
+            match knn_among(g, i, &cand, k, &mut tau, &mut s) {
+                Some((kth, mean))
+                    if everything || {
+                        let m = cube_margin(g, cc, 1, [g.x[i], g.y[i], g.z[i]]);
+                        m > 0.0 && kth <= m * m
+                    } =>
+                {
+                    out.push(mean)
+                }
+                _ => {
+                    out.push(f64::NAN);
+                    pending.push(i);
                 }
             }
-            let kth = best[k - 1];
-            let valid = everything || {
-                let mut m = f64::INFINITY;
-                for a in 0..3 {
-                    let x = f64::from(p[a]);
-                    m = m.min(x - box_lo[a]).min(box_hi[a] - x);
-                }
-                // Shrink by a relative margin against the rounding of the cell assignment.
-                let m = m - 1e-9 * g.cell;
-                m > 0.0 && kth <= m * m
-            };
-            if valid {
-                out[j] = best.iter().map(|d| d.sqrt()).sum::<f64>() / k as f64;
-                false
-            } else {
-                true
+        }
+        // Larger cubes for the points whose k-th neighbour may lie outside radius 1.
+        let start = g.starts[c] as usize;
+        for radius in 2..=MAX_RING {
+            if pending.is_empty() {
+                break;
             }
-        });
+            cand.clear();
+            let key = g.keys[c] as i128;
+            for off in g.column_offsets(radius) {
+                let a = g.lower_bound(key + off - i128::from(radius));
+                let b = g.lower_bound(key + off + i128::from(radius) + 1);
+                cand.push_run(g, g.starts[a] as usize..g.starts[b] as usize);
+            }
+            let everything = cand.len() >= n_finite;
+            let mut tau_r = 0.0f32;
+            pending.retain(|&i| match knn_among(g, i, &cand, k, &mut tau_r, &mut s) {
+                Some((kth, mean))
+                    if everything || {
+                        let m = cube_margin(g, cc, radius, [g.x[i], g.y[i], g.z[i]]);
+                        m > 0.0 && kth <= m * m
+                    } =>
+                {
+                    out[base + i - start] = mean;
+                    false
+                }
+                _ => true,
+            });
+        }
     }
     out
 }

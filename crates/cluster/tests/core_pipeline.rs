@@ -20,6 +20,7 @@ fn small_scene(seed: u64) -> scene::Scene {
         target_points: 150_000,
         seed,
         both_sides: true,
+        incidence_reflectance: false,
     })
 }
 

@@ -100,6 +100,7 @@ fn scene_points(target: usize, spacing: f64, seed: u64) -> Vec<[f32; 3]> {
         target_points: target,
         seed,
         both_sides: true,
+        incidence_reflectance: false,
     });
     s.cloud.xyz
 }
@@ -126,6 +127,32 @@ fn dbscan_equals_sklearn_on_generated_clouds() {
         },
         "eps 1.2 cm ms 5",
     );
+}
+
+/// The benchmark's 1.5M-point unfiltered cloud (~1 min with scikit-learn; run with
+/// `cargo test --release -p cluster --test core_sklearn -- --ignored`).
+#[test]
+#[ignore = "1.5M points, scikit-learn takes about a minute"]
+fn dbscan_equals_sklearn_on_the_benchmark_cloud() {
+    let Some(py) = support::peer_python(&["sklearn", "numpy"]) else {
+        return;
+    };
+    let s = scene::generate(&scene::SceneConfig {
+        trees: 3,
+        apples_per_tree: 130,
+        apple_spacing: 0.0025,
+        target_points: 1_500_000,
+        seed: 7,
+        both_sides: true,
+        incidence_reflectance: false,
+    });
+    let k = check(
+        &py,
+        &s.cloud.xyz,
+        &DbscanConfig::default(),
+        "benchmark 1.5M",
+    );
+    assert!(k > 100, "only {k} clusters");
 }
 
 #[test]

@@ -18,6 +18,7 @@ fn tree(seed: u64) -> scene::Scene {
         target_points: 80_000,
         seed,
         both_sides: true,
+        incidence_reflectance: false,
     })
 }
 

@@ -4,7 +4,8 @@
 //! Row along x, trees every 1.1 m, canopy 1.2 m (x) × 1.0 m (y, cross-row) × 0.6-3.0 m (z),
 //! scanned from both sides (or the −y side only). Apples: spheres of radius N(38, 4) mm near the scanner-facing canopy
 //! surface, sampled on the visible cap (normal·view > 0.2) at one point per `spacing²`
-//! (2.5 mm → 0.16 pt/mm², ~1100 points per apple), radial noise 1 mm, R ~ N(66, 5) %.
+//! (2.5 mm → 0.16 pt/mm², ~1100 points per apple), radial noise 1 mm, R ~ N(66, 5) % (or, with
+//! `incidence_reflectance`, the physical model R = ρ·cos α + N(0, 3) of METHODS §6).
 //! Leaves: discs of radius 2.5 cm with random orientation at 3 mm spacing, R ~ N(38, 6) %;
 //! trunks (R ~ N(42, 6) %) and ground (R ~ N(30, 6) %). Total points ≈ `target_points`.
 #![allow(dead_code)]
@@ -28,6 +29,11 @@ pub struct SceneConfig {
     pub seed: u64,
     /// Scanned from both sides (E+W passes merged, as P4/P5's H1,(E+W)); else from −y only.
     pub both_sides: bool,
+    /// Apple reflectance from the physical model of METHODS §6 (R = ρ·cos α + N(0, 3),
+    /// ρ ~ N(66.7, 3) per fruit, α the incidence angle from the scanner side): only the part of
+    /// an apple facing the scanner passes R ≥ 60, as in real scans (~2 % of all points kept).
+    /// Otherwise R ~ N(66, 5) % on the whole apple.
+    pub incidence_reflectance: bool,
 }
 
 impl Default for SceneConfig {
@@ -39,6 +45,7 @@ impl Default for SceneConfig {
             target_points: 5_000_000,
             seed: 1,
             both_sides: true,
+            incidence_reflectance: false,
         }
     }
 }
@@ -117,6 +124,11 @@ pub fn generate(cfg: &SceneConfig) -> Scene {
             let sides = if cfg.both_sides { 2.0 } else { 1.0 };
             let area = sides * 2.0 * std::f64::consts::PI * r * r * 0.8;
             let n = (area / (cfg.apple_spacing * cfg.apple_spacing)) as usize;
+            let rho = if cfg.incidence_reflectance {
+                66.7 + 3.0 * normal(&mut rng)
+            } else {
+                0.0
+            };
             for _ in 0..n {
                 let mut u = unit(&mut rng);
                 let dot = u[0] * view[0] + u[1] * view[1] + u[2] * view[2];
@@ -136,7 +148,12 @@ pub fn generate(cfg: &SceneConfig) -> Scene {
                     (c[1] + rr * u[1]) as f32,
                     (c[2] + rr * u[2]) as f32,
                 ]);
-                refl.push(r_of(&mut rng, 66.0, 5.0));
+                if cfg.incidence_reflectance {
+                    let cos = (u[0] * view[0] + u[1] * view[1] + u[2] * view[2]).abs();
+                    refl.push(r_of(&mut rng, rho * cos, 3.0));
+                } else {
+                    refl.push(r_of(&mut rng, 66.0, 5.0));
+                }
                 label.push(id);
             }
             let m = r + 0.005;
