@@ -519,12 +519,13 @@ pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
                     let p = point(g, i);
                     let mut best = (u32::MAX, -1i32);
                     for j in 0..w.columns() {
-                        for d in w.lo[j]..w.hi[j] {
+                        let cells = w.lo[j]..w.hi[j];
+                        for (d, &cl) in cells.clone().zip(&cell_cluster[cells]) {
                             let rc = cores(d);
                             let run = Run::of(g, rc.clone());
                             for (t, &oi) in g.order[rc].iter().enumerate() {
                                 if oi < best.0 && run.within(t, p, e) {
-                                    best = (oi, cell_cluster[d]);
+                                    best = (oi, cl);
                                 }
                             }
                         }
@@ -538,8 +539,8 @@ pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
 
     let mut labels = vec![-1i32; n];
     let mut core = vec![false; n];
-    for c in 0..ncells {
-        let nc = ncore[c] as usize;
+    for (c, &nc) in ncore.iter().enumerate() {
+        let nc = nc as usize;
         for (j, i) in g.range(c).enumerate() {
             let oi = g.order[i] as usize;
             labels[oi] = sorted_labels[i];
