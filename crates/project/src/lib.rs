@@ -8,10 +8,13 @@
 
 pub mod camera;
 pub mod error;
+pub mod fp_train;
 pub mod mask;
 pub mod multiview;
 pub mod rgbd;
+pub mod run_mask;
 pub mod scene;
+pub mod small_dbscan;
 pub mod tile;
 
 pub use camera::{Camera, CameraModel, Intrinsics};

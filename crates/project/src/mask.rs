@@ -22,6 +22,7 @@
 
 use crate::camera::image_stem;
 use crate::error::{Error, Location, Result};
+use crate::run_mask::{RunMask, png_size, read_png_runs};
 use serde_json::Value;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -305,6 +306,13 @@ pub trait MaskSource: Sync {
     fn size(&self, _stem: &str) -> Option<(u32, u32)> {
         None
     }
+    /// The mask of `stem` as run-length rows ([`crate::run_mask`]), what the projection reads;
+    /// same contract as [`MaskSource::load`]. Sources that can decode straight to runs override it.
+    fn load_runs(&self, stem: &str, width: u32, height: u32) -> Result<Option<RunMask>> {
+        Ok(self
+            .load(stem, width, height)?
+            .map(|m| RunMask::from_mask(&m)))
+    }
 }
 
 fn size_check(path: &Path, m: &InstanceMask, width: u32, height: u32) -> Result<()> {
@@ -365,6 +373,19 @@ impl MaskSource for PngDir {
         let m = read_png(p)?;
         size_check(p, &m, width, height)?;
         Ok(Some(m))
+    }
+    fn load_runs(&self, stem: &str, width: u32, height: u32) -> Result<Option<RunMask>> {
+        let Some(p) = self.files.get(stem) else {
+            return Ok(None);
+        };
+        let (w, h) = png_size(p)?;
+        if (w, h) != (width, height) {
+            return Err(Error::Invalid(format!(
+                "{}: mask is {w}×{h} but its camera's image is {width}×{height}",
+                p.display()
+            )));
+        }
+        Ok(Some(read_png_runs(p)?))
     }
 }
 

@@ -30,6 +30,12 @@
 //! The per-photo candidates are computed in parallel in batches and applied in photo order, so
 //! the result is the sequential algorithm's, whatever the thread count.
 //!
+//! ## Speed (benches/project)
+//! Masks are read as run-length rows ([`crate::run_mask`], decoded from the PNG rows, never a
+//! full-resolution image), and the ~20 DBSCAN calls per photo run single-threaded inside the
+//! photo's task ([`crate::small_dbscan`], the same labels as `cluster::dbscan`); points are
+//! grouped by label with a counting sort.
+//!
 //! ## Post-processing
 //! Detections under `min_points` (10) points are dropped; detections over `split_above` (4000)
 //! are split into `split_k` (2) by K-means (fixed seed; reference code `CC_split`). Features
@@ -42,7 +48,8 @@
 use crate::camera::{Camera, model::MIN_DEPTH};
 use crate::error::{Error, Result};
 use crate::mask::MaskSource;
-use cluster::dbscan::{DbscanConfig, dbscan};
+use crate::small_dbscan::small_dbscan;
+use cluster::dbscan::DbscanConfig;
 use cluster::features::{Eigen, FeatureConfig, compute_features_with};
 use cluster::svm::LinearModel;
 use pointcloud::{Detection, PointCloud};
@@ -348,14 +355,14 @@ struct PhotoOut {
 /// The candidates of one photo (steps 1-3 of the module docs).
 fn photo_candidates(
     cam: &Camera,
-    mask: &crate::mask::InstanceMask,
+    mask: &crate::run_mask::RunMask,
     cloud: &PointCloud,
     cfg: &ProjectConfig,
 ) -> PhotoOut {
     let scores = mask.score_table();
     let nlab = scores.len();
     let pass: Vec<bool> = scores.iter().map(|&s| s >= cfg.score_min).collect();
-    let present: BTreeSet<u16> = mask.labels.iter().copied().filter(|&l| l > 0).collect();
+    let present = mask.present();
     let instances = present.len();
     let below = present.iter().filter(|&&l| !pass[l as usize]).count();
     // Camera in the cloud's offset frame: p_cam = R·off + (R·origin + t).
@@ -401,7 +408,7 @@ fn photo_candidates(
             continue;
         }
         let (col, row) = (u as u32, v as u32);
-        let lab = mask.labels[row as usize * w as usize + col as usize];
+        let lab = mask.get(col, row);
         let c = if zbuf {
             let c = (row / cell) * gw + col / cell;
             let zm = &mut zmin[c as usize];
@@ -418,8 +425,23 @@ fn photo_candidates(
         let tol = cfg.zbuffer_tolerance_m as f32;
         hits.retain(|&(_, _, z, c)| z <= zmin[c as usize] + tol);
     }
-    // Group by label (stable: point order kept within a label).
-    hits.sort_by_key(|h| h.0);
+    // Group by label, point order kept within a label (a counting sort: labels are dense).
+    let hits = {
+        let mut start = vec![0usize; nlab + 1];
+        for h in &hits {
+            start[h.0 as usize + 1] += 1;
+        }
+        for l in 0..nlab {
+            start[l + 1] += start[l];
+        }
+        let mut sorted = vec![(0u16, 0u32, 0f32, 0u32); hits.len()];
+        for h in hits {
+            let s = &mut start[h.0 as usize];
+            sorted[*s] = h;
+            *s += 1;
+        }
+        sorted
+    };
     let mut candidates = Vec::new();
     let mut empty = present.iter().filter(|&&l| pass[l as usize]).count();
     let mut k = 0;
@@ -465,7 +487,7 @@ fn nearest_group(
             [p[0] - first[0], p[1] - first[1], p[2] - first[2]]
         })
         .collect();
-    let labels = dbscan(
+    let labels = small_dbscan(
         &pts,
         &DbscanConfig {
             eps: cfg.dbscan_eps,
@@ -654,7 +676,7 @@ pub fn project_masks(
         let outs: Vec<Result<std::result::Result<PhotoOut, String>>> = chunk
             .par_iter()
             .map(|cam| {
-                let mask = match masks.load(cam.stem(), cam.width, cam.height) {
+                let mask = match masks.load_runs(cam.stem(), cam.width, cam.height) {
                     Ok(Some(m)) => m,
                     Ok(None) => return Ok(Err("camera without a mask".to_string())),
                     Err(Error::Invalid(msg)) => return Ok(Err(msg)),

@@ -245,3 +245,98 @@ impl Scene {
             .collect()
     }
 }
+
+/// Errors of a 2D segmenter injected into rendered masks (what P7's Mask R-CNN gets wrong: missed
+/// fruit, false positives on leaves and background, scores spread below 1). Deterministic per
+/// `seed` and photo.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmenterErrors {
+    /// Probability that a visible sphere is not segmented in a photo.
+    pub miss_rate: f64,
+    /// Mean number of false-positive blobs per photo (each photo gets `⌊m⌋` or `⌈m⌉`).
+    pub fp_per_photo: f64,
+    /// Radius range of a false-positive blob [pixels].
+    pub fp_radius_px: (f64, f64),
+    /// Score range of the false positives.
+    pub fp_score: (f64, f64),
+    /// Score range of the true instances.
+    pub tp_score: (f64, f64),
+    /// RNG seed.
+    pub seed: u64,
+}
+
+impl Default for SegmenterErrors {
+    fn default() -> Self {
+        SegmenterErrors {
+            miss_rate: 0.1,
+            fp_per_photo: 3.0,
+            fp_radius_px: (6.0, 14.0),
+            fp_score: (0.5, 0.99),
+            tp_score: (0.85, 1.0),
+            seed: 11,
+        }
+    }
+}
+
+/// Instance ids of the masks of [`Scene::render_masks_with_errors`]: sphere `k` is `k + 1`;
+/// false positives take the ids from `first_fp_id(scene)` on.
+pub fn first_fp_id(scene: &Scene) -> u16 {
+    scene.spheres.len() as u16 + 1
+}
+
+impl Scene {
+    /// The masks of every camera with segmenter errors: spheres missed with `miss_rate`, true
+    /// instances scored in `tp_score`, and false-positive discs painted over background pixels
+    /// (ids from [`first_fp_id`], scores in `fp_score`).
+    pub fn render_masks_with_errors(&self, e: &SegmenterErrors) -> Vec<InstanceMask> {
+        self.cameras
+            .iter()
+            .enumerate()
+            .map(|(i, cam)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(e.seed ^ (0x5EED_0000 + i as u64));
+                let miss: Vec<bool> = (0..self.spheres.len())
+                    .map(|_| rng.random_bool(e.miss_rate.clamp(0.0, 1.0)))
+                    .collect();
+                let mut m = self.render_mask(cam, &|k| !miss[k]);
+                for k in 0..self.spheres.len() {
+                    if !miss[k] {
+                        m.scores
+                            .insert(k as u16 + 1, rng.random_range(e.tp_score.0..=e.tp_score.1));
+                    }
+                }
+                let base = e.fp_per_photo.max(0.0).floor();
+                let n_fp = base as usize + usize::from(rng.random_bool(e.fp_per_photo - base));
+                let (w, h) = (cam.width as f64, cam.height as f64);
+                for j in 0..n_fp {
+                    let id = first_fp_id(self) + j as u16;
+                    let (cx, cy) = (rng.random_range(0.0..w), rng.random_range(0.0..h));
+                    let r = rng.random_range(e.fp_radius_px.0..=e.fp_radius_px.1);
+                    let mut painted = false;
+                    let (r0, r1) = (
+                        (cy - r).max(0.0) as u32,
+                        ((cy + r).ceil() as u32).min(cam.height),
+                    );
+                    let (c0, c1) = (
+                        (cx - r).max(0.0) as u32,
+                        ((cx + r).ceil() as u32).min(cam.width),
+                    );
+                    for row in r0..r1 {
+                        for col in c0..c1 {
+                            let (dx, dy) = (col as f64 + 0.5 - cx, row as f64 + 0.5 - cy);
+                            let px = (row * cam.width + col) as usize;
+                            if dx * dx + dy * dy <= r * r && m.labels[px] == 0 {
+                                m.labels[px] = id;
+                                painted = true;
+                            }
+                        }
+                    }
+                    if painted {
+                        m.scores
+                            .insert(id, rng.random_range(e.fp_score.0..=e.fp_score.1));
+                    }
+                }
+                m
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,567 @@
+//! `fruitcloud project` and `fruitcloud rgbd prepare|locate` end to end on generated scenes
+//! (project::scene: spheres before a wall, cameras on a line, masks ray cast), written to disk in
+//! the real formats (COLMAP text and binary, Metashape XML, Bundler .out, 8/16-bit label PNGs with
+//! sidecar scores, PLY cloud, GRAP annotation TXT ground truth).
+
+use pointcloud::PointCloud;
+use project::camera::{CameraSet, bundler, colmap, metashape};
+use project::mask::write_png;
+use project::scene::{self, Scene, SceneConfig};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_fruitcloud"))
+}
+
+/// A scene written to `dir`: cloud.ply, masks/, cameras in four formats, gt/.
+/// `score(photo, sphere)` gives each instance's score; `None` leaves the sphere unlabelled.
+fn write_scene(
+    dir: &Path,
+    cfg: &SceneConfig,
+    score: &dyn Fn(usize, usize) -> Option<f64>,
+) -> Scene {
+    let s = scene::build(cfg).unwrap();
+    pointcloud::io::write(&dir.join("cloud.ply"), &s.cloud, None).unwrap();
+    std::fs::create_dir_all(dir.join("masks")).unwrap();
+    for (i, cam) in s.cameras.iter().enumerate() {
+        let mut m = s.render_mask(cam, &|k| score(i, k).is_some());
+        for k in 0..s.spheres.len() {
+            if let Some(sc) = score(i, k) {
+                m.scores.insert(k as u16 + 1, sc);
+            }
+        }
+        write_png(&dir.join("masks").join(format!("{}.png", cam.stem())), &m).unwrap();
+    }
+    let set = CameraSet {
+        cameras: s.cameras.clone(),
+        points: vec![],
+        skipped: vec![],
+    };
+    colmap::write_text(&dir.join("colmap"), &set).unwrap();
+    colmap::write_binary(&dir.join("colmap_bin"), &set).unwrap();
+    metashape::write_xml(
+        &dir.join("metashape.xml"),
+        &s.cameras,
+        &metashape::Similarity::default(),
+    )
+    .unwrap();
+    bundler::write_out(
+        &dir.join("bundler.out"),
+        &dir.join("bundler_list.txt"),
+        &s.cameras,
+        &[],
+    )
+    .unwrap();
+    std::fs::create_dir_all(dir.join("gt")).unwrap();
+    for g in s.ground_truth() {
+        pointcloud::gt::write_annotation(&dir.join("gt").join(format!("{}.txt", g.name)), &g)
+            .unwrap();
+    }
+    s
+}
+
+fn run(dir: &Path, cameras: &str, extra: &[&str]) -> Output {
+    let mut c = bin();
+    c.current_dir(dir).args([
+        "project",
+        "--cameras",
+        cameras,
+        "--masks",
+        "masks",
+        "--cloud",
+        "cloud.ply",
+        "--json",
+    ]);
+    if cameras == "bundler.out" {
+        c.args(["--bundler-list", "bundler_list.txt"]);
+    }
+    c.args(extra).output().unwrap()
+}
+
+fn ok_json(o: &Output) -> Value {
+    assert!(
+        o.status.success(),
+        "exit {:?}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "one JSON object on stdout: {e}\n{}",
+            String::from_utf8_lossy(&o.stdout)
+        )
+    })
+}
+
+fn err_text(o: &Output) -> String {
+    assert!(!o.status.success(), "expected a failure");
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn read(p: PathBuf) -> Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+fn all(_: usize, _: usize) -> Option<f64> {
+    Some(0.97)
+}
+
+#[test]
+fn detections_json_schema_and_gt_metrics() {
+    let d = tempfile::tempdir().unwrap();
+    let s = write_scene(d.path(), &SceneConfig::default(), &all);
+    let v = ok_json(&run(
+        d.path(),
+        "colmap",
+        &["--gt", "gt", "--fp-model", "none", "-o", "dets.json"],
+    ));
+    let dets = read(d.path().join("dets.json"));
+    let obj = dets.as_object().unwrap();
+    assert_eq!(obj.keys().collect::<Vec<_>>(), ["detections"]);
+    let list = dets["detections"].as_array().unwrap();
+    assert_eq!(list.len(), s.spheres.len());
+    let n = s.cloud.len() as u64;
+    for (k, det) in list.iter().enumerate() {
+        for key in [
+            "id",
+            "point_indices",
+            "centroid",
+            "bbox_min",
+            "bbox_max",
+            "n_points",
+            "score",
+            "n_views",
+        ] {
+            assert!(det.get(key).is_some(), "detection lacks {key}: {det}");
+        }
+        assert_eq!(det["id"], k as u64 + 1);
+        let idx: Vec<u64> = det["point_indices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_u64().unwrap())
+            .collect();
+        assert_eq!(det["n_points"].as_u64().unwrap(), idx.len() as u64);
+        assert!(idx.windows(2).all(|w| w[0] < w[1]) && idx.iter().all(|&i| i < n));
+        for key in ["centroid", "bbox_min", "bbox_max"] {
+            assert_eq!(det[key].as_array().unwrap().len(), 3);
+        }
+        // Each point's running mean of the masks' scores, all 0.97.
+        assert!((det["score"].as_f64().unwrap() - 0.97).abs() < 1e-9);
+        assert!(det["n_views"].as_u64().unwrap() >= 2);
+        // The centroid is the mean of the points.
+        let mut c = [0.0f64; 3];
+        for &i in &idx {
+            let p = s.cloud.position(i as usize);
+            (0..3).for_each(|a| c[a] += p[a] / idx.len() as f64);
+        }
+        for a in 0..3 {
+            assert!((det["centroid"][a].as_f64().unwrap() - c[a]).abs() < 1e-6);
+        }
+    }
+    // The metrics have the keys of `fruitcloud detect`; perfect masks find every fruit once.
+    let m = &v["metrics"];
+    for key in [
+        "dr",
+        "recall",
+        "precision",
+        "fpr",
+        "mdr",
+        "f1",
+        "tp",
+        "fp",
+        "md",
+        "detections",
+        "fruits",
+    ] {
+        assert!(m.get(key).is_some(), "metrics lack {key}: {m}");
+    }
+    assert_eq!(m["fruits"], s.spheres.len() as u64);
+    assert_eq!(m["tp"], s.spheres.len() as u64);
+    assert_eq!((m["fp"].as_u64(), m["md"].as_u64()), (Some(0), Some(0)));
+    assert_eq!(m["f1"].as_f64(), Some(1.0));
+    let sm = &v["summary"];
+    assert_eq!(sm["cameras"], 5);
+    assert_eq!(sm["photos_used"], 5);
+    assert_eq!(sm["fp_removed"], 0);
+    assert_eq!(v["detections"], s.spheres.len() as u64);
+    assert_eq!(v["provenance"], "sfm:p7-paper");
+}
+
+#[test]
+fn four_camera_formats_give_the_same_detections_at_any_thread_count() {
+    let d = tempfile::tempdir().unwrap();
+    write_scene(d.path(), &SceneConfig::default(), &all);
+    let mut outs = Vec::new();
+    for (k, cams) in ["colmap", "colmap_bin", "metashape.xml", "bundler.out"]
+        .iter()
+        .enumerate()
+    {
+        let out = format!("dets{k}.json");
+        ok_json(&run(d.path(), cams, &["-o", &out]));
+        outs.push((cams, std::fs::read(d.path().join(&out)).unwrap()));
+    }
+    for (cams, bytes) in &outs[1..] {
+        assert!(bytes == &outs[0].1, "{cams} differs from COLMAP text");
+    }
+    for t in ["1", "2"] {
+        ok_json(&run(d.path(), "colmap", &["--threads", t, "-o", "t.json"]));
+        assert!(
+            std::fs::read(d.path().join("t.json")).unwrap() == outs[0].1,
+            "--threads {t}"
+        );
+    }
+}
+
+#[test]
+fn score_min_association_and_fp_model_flags() {
+    let d = tempfile::tempdir().unwrap();
+    // Sphere 0 is segmented with a low score in every photo.
+    let s = write_scene(d.path(), &SceneConfig::default(), &|_, k| {
+        Some(if k == 0 { 0.7 } else { 0.97 })
+    });
+    let n = s.spheres.len() as u64;
+    let paper = ok_json(&run(
+        d.path(),
+        "colmap",
+        &["--fp-model", "none", "-o", "a.json"],
+    ));
+    assert_eq!(paper["detections"], n);
+    assert_eq!(paper["summary"]["instances_below_score"], 0);
+    let strict = ok_json(&run(
+        d.path(),
+        "colmap",
+        &["--fp-model", "none", "--score-min", "0.95", "-o", "b.json"],
+    ));
+    assert_eq!(strict["detections"], n - 1);
+    assert!(strict["summary"]["instances_below_score"].as_u64().unwrap() >= 3);
+    assert_eq!(strict["config"]["score_min"], 0.95);
+    // The mean score of the sphere scored 0.7 shows in its detection.
+    let a = read(d.path().join("a.json"));
+    let low = a["detections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|x| (x["score"].as_f64().unwrap() - 0.7).abs() < 1e-9)
+        .count();
+    assert_eq!(low, 1);
+
+    let either = ok_json(&run(
+        d.path(),
+        "colmap",
+        &[
+            "--association",
+            "either",
+            "--fp-model",
+            "none",
+            "-o",
+            "c.json",
+        ],
+    ));
+    assert_eq!(either["config"]["association"], "either");
+    assert_eq!(either["detections"], n);
+    let e = err_text(&run(
+        d.path(),
+        "colmap",
+        &["--association", "union", "-o", "x.json"],
+    ));
+    assert!(e.contains("expected iou or either"), "{e}");
+
+    // Default model: the published 6-feature SVM; counts add up.
+    let def = ok_json(&run(d.path(), "colmap", &["-o", "d.json"]));
+    let sm = &def["summary"];
+    assert_eq!(
+        sm["before_fp"].as_u64().unwrap(),
+        sm["detections"].as_u64().unwrap() + sm["fp_removed"].as_u64().unwrap()
+    );
+    assert!(def["fp_model"].as_str().unwrap().contains("default"));
+    // A model file (cluster's LinearModel JSON): 1 feature, removes everything under 10 000
+    // points.
+    let mut model = serde_json::to_value(project::multiview::default_fp_model()).unwrap();
+    model["feature_names"] = serde_json::json!(["P"]);
+    model["mean"] = serde_json::json!([0.0]);
+    model["std"] = serde_json::json!([1.0]);
+    model["beta"] = serde_json::json!([1.0]);
+    model["bias"] = serde_json::json!(-10000.0);
+    std::fs::write(d.path().join("m.json"), model.to_string()).unwrap();
+    let v = ok_json(&run(
+        d.path(),
+        "colmap",
+        &["--fp-model", "m.json", "-o", "e.json"],
+    ));
+    assert_eq!(v["detections"], 0);
+    assert_eq!(v["summary"]["fp_removed"], n);
+    std::fs::write(d.path().join("bad.json"), "{ not json").unwrap();
+    let e = err_text(&run(
+        d.path(),
+        "colmap",
+        &["--fp-model", "bad.json", "-o", "f.json"],
+    ));
+    assert!(e.contains("bad.json"), "{e}");
+    // The reference preset: score ≥ 0.95, either.
+    let r = ok_json(&run(
+        d.path(),
+        "colmap",
+        &[
+            "--preset",
+            "reference",
+            "--fp-model",
+            "none",
+            "-o",
+            "g.json",
+        ],
+    ));
+    assert_eq!(r["provenance"], "sfm:p7-reference");
+    assert_eq!(r["detections"], n - 1);
+}
+
+fn skipped(v: &Value) -> Vec<(String, String)> {
+    v["skipped"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| {
+            (
+                k["image"].as_str().unwrap().to_string(),
+                k["reason"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn bad_input_is_reported_or_counted() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = SceneConfig {
+        n_cameras: 6,
+        ..SceneConfig::default()
+    };
+    let s = write_scene(d.path(), &cfg, &all);
+    let masks = d.path().join("masks");
+    // A camera with no mask, a mask with no camera, a mask of the wrong size.
+    std::fs::remove_file(masks.join("IMG_0001.png")).unwrap();
+    std::fs::remove_file(masks.join("IMG_0001.json")).unwrap();
+    std::fs::copy(masks.join("IMG_0000.png"), masks.join("ORPHAN.png")).unwrap();
+    let mut small = project::mask::InstanceMask::new(100, 80);
+    small.labels[0] = 1;
+    write_png(&masks.join("IMG_0002.png"), &small).unwrap();
+    let v = ok_json(&run(d.path(), "colmap", &["-o", "dets.json"]));
+    let sk = skipped(&v);
+    let has = |img: &str, why: &str| sk.iter().any(|(i, r)| i.contains(img) && r.contains(why));
+    assert!(has("IMG_0001", "camera without a mask"), "{sk:?}");
+    assert!(has("ORPHAN", "mask without a camera"), "{sk:?}");
+    assert!(has("IMG_0002", "100×80"), "{sk:?}");
+    assert_eq!(v["summary"]["photos_used"], 4);
+    assert!(v["detections"].as_u64().unwrap() > 0);
+
+    // Unknown camera model: an error naming the file, the line and the supported models.
+    let txt = std::fs::read_to_string(d.path().join("colmap/cameras.txt")).unwrap();
+    let bad = d.path().join("bad_model");
+    std::fs::create_dir_all(&bad).unwrap();
+    std::fs::copy(d.path().join("colmap/images.txt"), bad.join("images.txt")).unwrap();
+    std::fs::write(
+        bad.join("cameras.txt"),
+        txt.replace("PINHOLE", "FISHEYE_9000"),
+    )
+    .unwrap();
+    let e = err_text(&run(d.path(), "bad_model", &["-o", "x.json"]));
+    assert!(
+        e.contains("cameras.txt") && e.contains("FISHEYE_9000") && e.contains("line"),
+        "{e}"
+    );
+
+    // NaN in the cloud: the point is never projected and is counted.
+    let mut pts: Vec<[f64; 3]> = (0..s.cloud.len()).map(|i| s.cloud.position(i)).collect();
+    pts[5] = [f64::NAN, pts[5][1], pts[5][2]];
+    let nan = PointCloud::from_positions(pointcloud::Frame::Local, &pts);
+    pointcloud::io::write(&d.path().join("nan.ply"), &nan, None).unwrap();
+    let o = bin()
+        .current_dir(d.path())
+        .args([
+            "project",
+            "--cameras",
+            "colmap",
+            "--masks",
+            "masks",
+            "--cloud",
+            "nan.ply",
+            "--json",
+            "-o",
+            "nan.json",
+        ])
+        .output()
+        .unwrap();
+    let v = ok_json(&o);
+    assert_eq!(v["summary"]["nonfinite_points"], 1);
+    let dets = read(d.path().join("nan.json"));
+    assert!(dets["detections"].as_array().unwrap().iter().all(|x| {
+        !x["point_indices"]
+            .as_array()
+            .unwrap()
+            .contains(&Value::from(5))
+    }));
+
+    // A corrupt mask PNG: an error naming the file (not a skip: the data are damaged).
+    std::fs::write(masks.join("IMG_0003.png"), b"\x89PNG\r\n\x1a\ngarbage").unwrap();
+    let e = err_text(&run(d.path(), "colmap", &["-o", "y.json"]));
+    assert!(e.contains("IMG_0003.png"), "{e}");
+    // Missing inputs.
+    let e = err_text(&run(d.path(), "nowhere", &["-o", "z.json"]));
+    assert!(e.contains("nowhere"), "{e}");
+}
+
+/// A coloured, intensity-carrying cloud (the scene's spheres and wall) as PLY.
+fn rgbd_cloud(s: &Scene, path: &Path) {
+    let mut c = s.cloud.clone();
+    let n = c.len();
+    c.reflectance = Some(
+        (0..n)
+            .map(|i| {
+                if s.sphere_of_point[i] >= 0 {
+                    70.0
+                } else {
+                    35.0
+                }
+            })
+            .collect(),
+    );
+    c.rgb = Some(
+        (0..n)
+            .map(|i| {
+                if s.sphere_of_point[i] >= 0 {
+                    [200, 30, 30]
+                } else {
+                    [40, 120, 40]
+                }
+            })
+            .collect(),
+    );
+    pointcloud::io::write(path, &c, None).unwrap();
+}
+
+#[test]
+fn rgbd_prepare_and_locate() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = SceneConfig {
+        n_cameras: 1,
+        width: 640,
+        height: 480,
+        ..SceneConfig::default()
+    };
+    let s = write_scene(d.path(), &cfg, &all);
+    rgbd_cloud(&s, &d.path().join("rgbd.ply"));
+    // Boxes of the spheres in the camera (projected centre ± projected radius).
+    let cam = &s.cameras[0];
+    let mut csv = String::from("item,topleft-x,topleft-y,width,height,label\n");
+    let mut boxed = Vec::new();
+    for (k, sp) in s.spheres.iter().enumerate() {
+        let c = cam.project(sp.center).unwrap();
+        let r = cam.intrinsics.params[0] * sp.radius / cam.to_camera(sp.center)[2];
+        csv += &format!(
+            "{},{},{},{},{},apple\n",
+            k + 1,
+            c[0] - r,
+            c[1] - r,
+            2.0 * r,
+            2.0 * r
+        );
+        boxed.push(k);
+    }
+    std::fs::write(d.path().join("boxes.csv"), csv).unwrap();
+    let o = bin()
+        .current_dir(d.path())
+        .args([
+            "rgbd",
+            "prepare",
+            "--cloud",
+            "rgbd.ply",
+            "--cameras",
+            "colmap",
+            "--boxes",
+            "boxes.csv",
+            "-o",
+            "train",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v = ok_json(&o);
+    assert_eq!(v["tiles"], 9);
+    assert_eq!(v["boxes"], s.spheres.len() as u64);
+    let stem = cam.stem();
+    for suffix in ["_RGB.png", "_S.png", "_D.png", ".npy", ".csv"] {
+        let p = d.path().join("train").join(format!("{stem}{suffix}"));
+        assert!(p.exists(), "{}", p.display());
+    }
+    // The registered RGB image is 1600×1080 and red where apples are.
+    let rgb = image::open(d.path().join("train").join(format!("{stem}_RGB.png")))
+        .unwrap()
+        .to_rgb8();
+    assert_eq!(rgb.dimensions(), (1600, 1080));
+    let c = cam.project(s.spheres[7].center).unwrap();
+    let px = rgb.get_pixel(
+        (c[0] * 1600.0 / 640.0) as u32,
+        (c[1] * 1080.0 / 480.0) as u32,
+    );
+    assert!(px[0] > 150 && px[1] < 80, "{px:?}");
+    // 5-channel NPY: 1080 × 1600 × 5 uint8.
+    let npy = std::fs::read(d.path().join("train").join(format!("{stem}.npy"))).unwrap();
+    let head = String::from_utf8_lossy(&npy[..128.min(npy.len())]).to_string();
+    assert!(
+        head.contains("(1080, 1600, 5)") && head.contains("u1"),
+        "{head}"
+    );
+    for k in 1..=9 {
+        assert!(
+            d.path()
+                .join("train")
+                .join(format!("{stem}_{k}.npy"))
+                .exists()
+        );
+    }
+
+    // Locate the boxes in 3D from depth: every sphere found, centroids near the front surface.
+    let o = bin()
+        .current_dir(d.path())
+        .args([
+            "rgbd",
+            "locate",
+            "--cloud",
+            "rgbd.ply",
+            "--cameras",
+            "colmap",
+            "--boxes",
+            "boxes.csv",
+            "--gt",
+            "gt",
+            "-o",
+            "loc.json",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v = ok_json(&o);
+    assert_eq!(v["located"], s.spheres.len() as u64);
+    assert_eq!(v["metrics"]["tp"], s.spheres.len() as u64);
+    let loc = read(d.path().join("loc.json"));
+    for (k, det) in loc["detections"].as_array().unwrap().iter().enumerate() {
+        let sp = &s.spheres[k];
+        let idx = det["point_indices"].as_array().unwrap();
+        let on_sphere = idx
+            .iter()
+            .filter(|i| s.sphere_of_point[i.as_u64().unwrap() as usize] == k as i32)
+            .count();
+        assert!(
+            on_sphere as f64 >= 0.95 * idx.len() as f64,
+            "box {k}: {on_sphere}/{}",
+            idx.len()
+        );
+        let c: Vec<f64> = (0..3)
+            .map(|a| det["centroid"][a].as_f64().unwrap())
+            .collect();
+        let dist = ((c[0] - sp.center[0]).powi(2) + (c[2] - sp.center[2]).powi(2)).sqrt();
+        assert!(dist < sp.radius * 0.5, "box {k}: centroid {dist} m off");
+    }
+}
