@@ -491,7 +491,7 @@ fn rgbd_prepare_and_locate() {
     assert_eq!(v["tiles"], 9);
     assert_eq!(v["boxes"], s.spheres.len() as u64);
     let stem = cam.stem();
-    for suffix in ["_RGB.png", "_S.png", "_D.png", ".npy", ".csv"] {
+    for suffix in ["_RGB.png", "_S.png", "_D.png", ".npy", ".csv", ".xml"] {
         let p = d.path().join("train").join(format!("{stem}{suffix}"));
         assert!(p.exists(), "{}", p.display());
     }
@@ -501,11 +501,19 @@ fn rgbd_prepare_and_locate() {
         .to_rgb8();
     assert_eq!(rgb.dimensions(), (1600, 1080));
     let c = cam.project(s.spheres[7].center).unwrap();
-    let px = rgb.get_pixel(
+    let (u, v) = (
         (c[0] * 1600.0 / 640.0) as u32,
         (c[1] * 1080.0 / 480.0) as u32,
     );
-    assert!(px[0] > 150 && px[1] < 80, "{px:?}");
+    let (mut red, mut green) = (0, 0);
+    for y in v - 4..=v + 4 {
+        for x in u - 4..=u + 4 {
+            let px = rgb.get_pixel(x, y);
+            red += usize::from(px[0] > 150 && px[1] < 80);
+            green += usize::from(px[1] > 100 && px[0] < 80);
+        }
+    }
+    assert!(red > 40 && green == 0, "red {red} green {green} of 81");
     // 5-channel NPY: 1080 × 1600 × 5 uint8.
     let npy = std::fs::read(d.path().join("train").join(format!("{stem}.npy"))).unwrap();
     let head = String::from_utf8_lossy(&npy[..128.min(npy.len())]).to_string();
