@@ -157,8 +157,8 @@ fn detections_json_schema_and_gt_metrics() {
             let p = s.cloud.position(i as usize);
             (0..3).for_each(|a| c[a] += p[a] / idx.len() as f64);
         }
-        for a in 0..3 {
-            assert!((det["centroid"][a].as_f64().unwrap() - c[a]).abs() < 1e-6);
+        for (a, ca) in c.iter().enumerate() {
+            assert!((det["centroid"][a].as_f64().unwrap() - ca).abs() < 1e-6);
         }
     }
     // The metrics have the keys of `fruitcloud detect`; perfect masks find every fruit once.

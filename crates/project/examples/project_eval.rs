@@ -100,12 +100,7 @@ fn main() {
         }
         let svm4 = samples.train(&PAPER_FEATURES, DEFAULT_C).ok();
         let svm6 = default_fp_model();
-        let variants: Vec<(
-            &str,
-            ProjectConfig,
-            &str,
-            Option<&cluster::svm::LinearModel>,
-        )> = vec![
+        let variants = vec![
             (
                 "paper (IoU, score ≥ 0.5)",
                 ProjectConfig::paper(),

@@ -41,7 +41,7 @@ impl FpSamples {
             .detections
             .iter()
             .zip(&result.features)
-            .chain(result.removed.iter().map(|(d, f)| (d, f)));
+            .chain(result.removed.iter().map(|x| (&x.0, &x.1)));
         for (d, f) in all {
             let n = d.point_indices.len().max(1) as f64;
             let best = gt
@@ -67,12 +67,13 @@ impl FpSamples {
             .iter()
             .map(|f| f.vector(&names))
             .collect::<Result<Vec<_>>>()?;
-        Ok(train_linear_svm(
+        train_linear_svm(
             &x,
             &self.fruit,
             &names,
             c,
             "fruit (keep) vs false positive, P7 multi-view detections",
-        )?)
+        )
+        .map_err(crate::Error::from)
     }
 }

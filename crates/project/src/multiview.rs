@@ -431,8 +431,10 @@ fn photo_candidates(
         for h in &hits {
             start[h.0 as usize + 1] += 1;
         }
-        for l in 0..nlab {
-            start[l + 1] += start[l];
+        let mut acc = 0;
+        for s in start.iter_mut() {
+            acc += *s;
+            *s = acc;
         }
         let mut sorted = vec![(0u16, 0u32, 0f32, 0u32); hits.len()];
         for h in hits {

@@ -281,7 +281,10 @@ mod tests {
         assert_eq!(r.get(0, 99), 0);
         // Every row has the run of column 299; rows past the image are empty.
         assert!(!r.row_is_empty(1) && r.row_is_empty(7));
-        assert_eq!(r.runs[r.row_start[1] as usize..r.row_start[2] as usize].len(), 1);
+        assert_eq!(
+            r.runs[r.row_start[1] as usize..r.row_start[2] as usize].len(),
+            1
+        );
         assert_eq!(r.score(2), 0.25);
         assert_eq!(r.score(1), 1.0);
         assert_eq!(
