@@ -298,8 +298,8 @@ impl Scene {
                     .map(|_| rng.random_bool(e.miss_rate.clamp(0.0, 1.0)))
                     .collect();
                 let mut m = self.render_mask(cam, &|k| !miss[k]);
-                for k in 0..self.spheres.len() {
-                    if !miss[k] {
+                for (k, &missed) in miss.iter().enumerate() {
+                    if !missed {
                         m.scores
                             .insert(k as u16 + 1, rng.random_range(e.tp_score.0..=e.tp_score.1));
                     }

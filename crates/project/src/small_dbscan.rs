@@ -199,8 +199,8 @@ pub fn small_dbscan(points: &[[f32; 3]], cfg: &DbscanConfig) -> Vec<i32> {
     }
     // Cluster numbering by the lowest original index of a core point of each component.
     let mut comp_min = vec![u32::MAX; ncells];
-    for c in 0..ncells {
-        if let Some(mn) = cores_of[c].iter().map(|&i| keyed[i as usize].1).min() {
+    for (c, cores) in cores_of.iter().enumerate() {
+        if let Some(mn) = cores.iter().map(|&i| keyed[i as usize].1).min() {
             let r = find(&mut parent, c as u32) as usize;
             comp_min[r] = comp_min[r].min(mn);
         }
