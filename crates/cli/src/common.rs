@@ -35,8 +35,10 @@ impl Common {
         Ok(())
     }
 
-    /// The section `section` of the `--config` file deserialised over `T::default()`.
-    pub fn section<T: DeserializeOwned + Default>(&self, section: &str) -> Result<T> {
+    /// The section `section` of the `--config` file laid over `T::default()` key by key (nested
+    /// tables merge, so `[demo.simulate.reflectance.apple] rho_mean = 70` changes that one value
+    /// and keeps every other default of `demo`, including non-`Default` presets inside it).
+    pub fn section<T: DeserializeOwned + Default + Serialize>(&self, section: &str) -> Result<T> {
         load_section(self.config.as_deref(), section)
     }
 
@@ -49,9 +51,10 @@ impl Common {
     }
 }
 
-/// Reads `[section]` of a TOML config file into `T` (missing file section → defaults; unknown keys
+/// Reads `[section]` of a TOML config file over `T::default()` (missing section → defaults; the
+/// file's keys replace the default's values one by one, tables merging recursively; unknown keys
 /// are errors when `T` denies them).
-pub fn load_section<T: DeserializeOwned + Default>(
+pub fn load_section<T: DeserializeOwned + Default + Serialize>(
     path: Option<&Path>,
     section: &str,
 ) -> Result<T> {
@@ -64,10 +67,30 @@ pub fn load_section<T: DeserializeOwned + Default>(
         toml::from_str(&text).with_context(|| format!("parsing config {}", path.display()))?;
     match table.get(section) {
         None => Ok(T::default()),
-        Some(v) => v
-            .clone()
-            .try_into()
-            .with_context(|| format!("config {}: section [{section}]", path.display())),
+        Some(v) => {
+            let mut base = toml::Value::try_from(T::default())
+                .with_context(|| format!("serialising the defaults of [{section}]"))?;
+            merge_toml(&mut base, v.clone());
+            base.try_into()
+                .with_context(|| format!("config {}: section [{section}]", path.display()))
+        }
+    }
+}
+
+/// Lays `over` onto `base`: tables merge key by key (recursively), anything else is replaced.
+fn merge_toml(base: &mut toml::Value, over: toml::Value) {
+    match (base, over) {
+        (toml::Value::Table(b), toml::Value::Table(o)) => {
+            for (k, v) in o {
+                match b.get_mut(&k) {
+                    Some(slot) => merge_toml(slot, v),
+                    None => {
+                        b.insert(k, v);
+                    }
+                }
+            }
+        }
+        (slot, v) => *slot = v,
     }
 }
 
@@ -104,4 +127,59 @@ pub fn spinner(msg: &str) -> ProgressBar {
 #[macro_export]
 macro_rules! say {
     ($($t:tt)*) => { eprintln!($($t)*) };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::Deserialize;
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    struct Inner {
+        a: f64,
+        b: u32,
+    }
+    impl Default for Inner {
+        fn default() -> Self {
+            Inner { a: 1.5, b: 7 }
+        }
+    }
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    #[serde(default, deny_unknown_fields)]
+    struct Outer {
+        name: String,
+        inner: Inner,
+    }
+    impl Default for Outer {
+        fn default() -> Self {
+            // A preset that differs from `Inner::default()`: a partial override must keep it.
+            Outer {
+                name: "preset".into(),
+                inner: Inner { a: 9.0, b: 3 },
+            }
+        }
+    }
+
+    fn load(text: &str) -> Result<Outer> {
+        let dir = tempfile::tempdir()?;
+        let p = dir.path().join("c.toml");
+        std::fs::write(&p, text)?;
+        load_section(Some(&p), "s")
+    }
+
+    #[test]
+    fn partial_nested_override_keeps_the_other_defaults() {
+        let o = load("[s.inner]\nb = 5\n").unwrap();
+        assert_eq!(o.name, "preset");
+        assert_eq!(o.inner, Inner { a: 9.0, b: 5 });
+        assert_eq!(load("[t]\nx = 1\n").unwrap(), Outer::default());
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_types_are_errors() {
+        let e = load("[s.inner]\nc = 5\n").unwrap_err();
+        assert!(format!("{e:#}").contains("unknown field"), "{e:#}");
+        assert!(load("[s.inner]\nb = \"x\"\n").is_err());
+    }
 }

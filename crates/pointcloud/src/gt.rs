@@ -98,18 +98,64 @@ pub fn read_annotation(path: &Path) -> Result<GtFruit> {
     parse_annotation(path, &text)
 }
 
-/// Reads every `*.txt` annotation in a directory (sorted by file name), or a single file.
+/// Reads one annotation file, or every `*.txt` annotation under a directory and its
+/// sub-directories (the simulator and LFuji-style datasets keep one folder per tree), in sorted
+/// path order. A directory without any annotation is an error: evaluating against zero fruit is
+/// never what was meant.
 pub fn read_annotations(path: &Path) -> Result<Vec<GtFruit>> {
+    Ok(read_annotations_by_folder(path)?
+        .into_iter()
+        .map(|(_, g)| g)
+        .collect())
+}
+
+/// Like [`read_annotations`], each fruit with the path of its folder relative to `path`, `/`
+/// separated (`""` for files directly in `path` or when `path` is a file; `"Tree01"` for
+/// `path/Tree01/fruit_0001.txt`) — the tree a fruit belongs to in per-tree layouts.
+pub fn read_annotations_by_folder(path: &Path) -> Result<Vec<(String, GtFruit)>> {
     if path.is_file() {
-        return Ok(vec![read_annotation(path)?]);
+        return Ok(vec![(String::new(), read_annotation(path)?)]);
     }
-    let rd = std::fs::read_dir(path).map_err(|e| Error::io(path, e))?;
-    let mut files: Vec<_> = rd
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x.eq_ignore_ascii_case("txt")))
-        .collect();
+    let mut files = Vec::new();
+    collect_txt(path, &mut files)?;
+    if files.is_empty() {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            location: crate::error::Location::None,
+            expected: "GRAP annotation *.txt files in the folder or its sub-folders".into(),
+            found: "none".into(),
+        });
+    }
     files.sort();
-    files.iter().map(|p| read_annotation(p)).collect()
+    files
+        .iter()
+        .map(|p| {
+            let folder = p
+                .parent()
+                .and_then(|d| d.strip_prefix(path).ok())
+                .map(|d| {
+                    d.components()
+                        .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                        .collect::<Vec<_>>()
+                        .join("/")
+                })
+                .unwrap_or_default();
+            Ok((folder, read_annotation(p)?))
+        })
+        .collect()
+}
+
+fn collect_txt(dir: &Path, out: &mut Vec<std::path::PathBuf>) -> Result<()> {
+    let rd = std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))?;
+    for e in rd {
+        let p = e.map_err(|e| Error::io(dir, e))?.path();
+        if p.is_dir() {
+            collect_txt(&p, out)?;
+        } else if p.extension().is_some_and(|x| x.eq_ignore_ascii_case("txt")) {
+            out.push(p);
+        }
+    }
+    Ok(())
 }
 
 /// Writes one annotation file: the centre, then the 8 box corners, atomically.
@@ -198,6 +244,33 @@ impl FieldCounts {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn annotations_are_read_from_per_tree_folders_and_an_empty_folder_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let fruit = |name: &str, x: f64| GtFruit {
+            name: name.into(),
+            center: [x, 0.0, 1.0],
+            bbox_min: [x - 0.04, -0.04, 0.96],
+            bbox_max: [x + 0.04, 0.04, 1.04],
+        };
+        for (tree, x) in [("Tree02", 2.0), ("Tree01", 1.0)] {
+            std::fs::create_dir(dir.path().join(tree)).unwrap();
+            write_annotation(
+                &dir.path().join(tree).join("fruit_0001.txt"),
+                &fruit("a", x),
+            )
+            .unwrap();
+        }
+        write_annotation(&dir.path().join("loose.txt"), &fruit("b", 0.0)).unwrap();
+        let by = read_annotations_by_folder(dir.path()).unwrap();
+        let trees: Vec<(&str, f64)> = by.iter().map(|(t, g)| (t.as_str(), g.center[0])).collect();
+        assert_eq!(trees, [("Tree01", 1.0), ("Tree02", 2.0), ("", 0.0)]);
+        assert_eq!(read_annotations(dir.path()).unwrap().len(), 3);
+        let empty = tempfile::tempdir().unwrap();
+        let e = read_annotations(empty.path()).unwrap_err().to_string();
+        assert!(e.contains("annotation") && e.contains("found none"), "{e}");
+    }
 
     #[test]
     fn annotation_round_trip() {

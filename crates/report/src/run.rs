@@ -428,35 +428,11 @@ pub fn json_number(v: &serde_json::Value, keys: &[&str]) -> Option<f64> {
     })
 }
 
-/// The annotations of a GRAP ground-truth folder: its own `*.txt` files, then those of each
-/// sub-folder (one per tree), sorted by name. Returns `(tree, fruit)` pairs; the tree is the
-/// sub-folder's name (empty for files at the top).
+/// The annotations of a GRAP ground-truth folder and its sub-folders (one per tree), in sorted
+/// path order. Returns `(tree, fruit)` pairs; the tree is the sub-folder's name (empty for files
+/// at the top).
 pub fn read_tree_annotations(dir: &Path) -> Result<Vec<(String, pointcloud::GtFruit)>> {
-    let mut out: Vec<(String, pointcloud::GtFruit)> = pointcloud::gt::read_annotations(dir)
-        .or_else(|e| match e {
-            // A folder holding only sub-folders is fine.
-            pointcloud::Error::Io { .. } if dir.is_dir() => Ok(Vec::new()),
-            e => Err(e),
-        })?
-        .into_iter()
-        .map(|g| (String::new(), g))
-        .collect();
-    let mut subs: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| Error::io(dir, e))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.is_dir())
-        .collect();
-    subs.sort();
-    for s in subs {
-        let tree = s
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        for g in pointcloud::gt::read_annotations(&s)? {
-            out.push((tree.clone(), g));
-        }
-    }
-    Ok(out)
+    Ok(pointcloud::gt::read_annotations_by_folder(dir)?)
 }
 
 #[cfg(test)]

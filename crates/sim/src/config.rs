@@ -244,6 +244,11 @@ pub struct MaterialConfig {
     pub rho_sd: f64,
     /// Incidence exponent k of `cos(α)^k`.
     pub k: f64,
+    /// Per-point noise standard deviation of this material [%]; `None` = the common
+    /// `noise_sd`. Waxy apple skin returns a specular share near normal incidence that makes its
+    /// apparent reflectance much more variable point to point than matte leaves or bark.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_sd: Option<f64>,
 }
 
 impl Default for MaterialConfig {
@@ -252,32 +257,45 @@ impl Default for MaterialConfig {
             rho_mean: 50.0,
             rho_sd: 5.0,
             k: 1.0,
+            noise_sd: None,
         }
     }
 }
 
+/// METHODS §6's model, re-calibrated for the whole P4 pipeline: §6 gives apples ρ ~ N(66.7, 3)
+/// and per-point noise N(0, 3) for every material, measured without the false-positive step.
+/// With those values the points of a fruit that pass R ≥ 60 % have a mean R̄ ≈ 64 %, below P4's
+/// false-positive threshold R̄ ≥ 65.25 %, so S+M2+FPr dropped ~70 % of the apples it had found
+/// (demo recall 0.23). P4's threshold implies a fatter upper tail on the fruit: here apples have
+/// ρ ~ N(68, 3) and their own per-point noise N(0, 8) (specular skin), leaves and wood keep §6's
+/// values, so the class statistics stay those of P4 Table 1 and the thesis pipeline with its
+/// thresholds finds most of the fruit again (numbers in the sim crate docs / issue notes).
 impl Default for ReflectanceConfig {
     fn default() -> Self {
         ReflectanceConfig {
             apple: MaterialConfig {
-                rho_mean: 66.7,
+                rho_mean: 68.0,
                 rho_sd: 3.0,
                 k: 1.0,
+                noise_sd: Some(8.0),
             },
             leaf: MaterialConfig {
                 rho_mean: 48.5,
                 rho_sd: 4.0,
                 k: 1.4,
+                noise_sd: None,
             },
             wood: MaterialConfig {
                 rho_mean: 41.0,
                 rho_sd: 17.0,
                 k: 1.0,
+                noise_sd: None,
             },
             ground: MaterialConfig {
                 rho_mean: 25.0,
                 rho_sd: 6.0,
                 k: 1.0,
+                noise_sd: None,
             },
             wood_segment_m: 0.15,
             edge_width_m: 0.003,

@@ -51,7 +51,7 @@ pub fn apparent<R: Rng + ?Sized>(
         1.0
     };
     let mut r = rho * cos_incidence.clamp(0.0, 1.0).powf(material.k) * f_edge
-        + cfg.noise_sd * std_normal(rng);
+        + material.noise_sd.unwrap_or(cfg.noise_sd) * std_normal(rng);
     let mut push = 0.0;
     if d_edge < w
         && cfg.mixed_pixel_fraction > 0.0
