@@ -71,11 +71,12 @@ fn demo_fills_the_run_folder_and_is_deterministic() {
         let v = m[k].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&v), "{k} = {v}");
     }
-    assert!(
-        m["precision"].as_f64().unwrap() > 0.3,
-        "precision {}",
-        m["precision"]
-    );
+    // The simulator is calibrated so that the thesis pipeline (S+M2+FPr) finds most of the fruit
+    // (P5: R 0.76, P 0.88); a collapse of either means the sim or a stage regressed.
+    for (k, min) in [("precision", 0.5), ("recall", 0.6), ("f1", 0.6)] {
+        let v = m[k].as_f64().unwrap();
+        assert!(v > min, "{k} {v} ≤ {min}");
+    }
     let trees = sa["per_tree"].as_array().unwrap();
     assert_eq!(trees.len(), sa["trees"].as_u64().unwrap() as usize);
     let det_sum: f64 = trees
