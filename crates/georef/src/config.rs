@@ -84,7 +84,7 @@ impl Default for GeorefConfig {
             filters: SensorFilters::reference(),
             max_gap_s: 1.0,
             pass_id: None,
-            stream_chunk_points: 1 << 20,
+            stream_chunk_points: 1 << 18,
             split: SplitConfig::default(),
         }
     }
@@ -145,6 +145,9 @@ impl GeorefConfig {
         }
         if self.stream_chunk_points == 0 {
             return Err(Error::Config("stream_chunk_points must be ≥ 1".into()));
+        }
+        if self.split.sample_points == 0 {
+            return Err(Error::Config("split.sample_points must be ≥ 1".into()));
         }
         if let Some([lo, hi]) = self.filters.range_m
             && !(lo >= 0.0 && hi > lo)

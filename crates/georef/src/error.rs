@@ -83,6 +83,18 @@ pub enum Error {
     /// An error of the pointcloud crate (concatenation, writers).
     #[error(transparent)]
     Cloud(#[from] pointcloud::Error),
+    /// An output file could not be written (how to fix: check the directory and the free space).
+    #[error("writing {path}: {source}")]
+    Write {
+        /// The output file.
+        path: PathBuf,
+        /// The writer's error.
+        source: pointcloud::Error,
+    },
+    /// An error of a LiDAR block source read by the streaming driver ([`crate::stream`]): the
+    /// packet decoder or a cloud reader, kept as it is (its message names the file and offset).
+    #[error(transparent)]
+    Source(Box<dyn std::error::Error + Send + Sync + 'static>),
 }
 
 impl Error {

@@ -54,8 +54,13 @@ pub struct Georeferencer {
     warnings: Vec<String>,
 }
 
+/// The result of one work unit: the points `base .. base + len` of the input.
 struct BlockOut {
-    keep: Vec<bool>,
+    base: usize,
+    len: usize,
+    /// Kept points, offsets from `base`, increasing.
+    kept: Vec<u32>,
+    /// Their output positions.
     xyz: Vec<[f32; 3]>,
     counts: PointCounts,
     bbox: Option<BoundingBox>,
@@ -84,6 +89,30 @@ fn bbox_f32(xyz: &[[f32; 3]]) -> Option<BoundingBox> {
         min: lo.map(f64::from),
         max: hi.map(f64::from),
     })
+}
+
+/// The values of the kept points of every work unit, in order (`total` of them), each unit
+/// copying its own run in parallel (a straight copy when it kept everything).
+fn gather<T: Copy + Default + Send + Sync>(src: &[T], outs: &[BlockOut], total: usize) -> Vec<T> {
+    let mut v = vec![T::default(); total];
+    let mut rest: &mut [T] = &mut v;
+    let mut pieces = Vec::with_capacity(outs.len());
+    for o in outs {
+        let (head, tail) = rest.split_at_mut(o.kept.len());
+        pieces.push((head, o));
+        rest = tail;
+    }
+    pieces.into_par_iter().for_each(|(dst, o)| {
+        let run = &src[o.base..o.base + o.len];
+        if o.kept.len() == o.len {
+            dst.copy_from_slice(run);
+        } else {
+            for (d, &i) in dst.iter_mut().zip(&o.kept) {
+                *d = run[i as usize];
+            }
+        }
+    });
+    v
 }
 
 fn hdist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -248,6 +277,20 @@ impl Georeferencer {
         })
     }
 
+    /// The configuration of the pass.
+    pub fn config(&self) -> &GeorefConfig {
+        &self.cfg
+    }
+
+    /// Forgets the points processed so far (counts, bounding box, held-back frame) so the same
+    /// input can be streamed again from its start: the streaming driver ([`crate::stream`]) reads
+    /// a capture several times with one prepared pass.
+    pub fn reset(&mut self) {
+        self.counts = PointCounts::default();
+        self.bbox = None;
+        self.pending = None;
+    }
+
     /// The smoothed track used.
     pub fn track(&self) -> &Track {
         &self.track
@@ -350,8 +393,7 @@ impl Georeferencer {
     }
 
     fn empty_like(&self, c: &PointCloud) -> PointCloud {
-        let mask = vec![false; c.len()];
-        self.compact(c, &mask, Vec::new())
+        self.compact(c, &[])
     }
 
     fn process_points(&mut self, c: &PointCloud) -> PointCloud {
@@ -363,9 +405,12 @@ impl Georeferencer {
             .xyz
             .par_chunks(BLOCK)
             .zip(times.par_chunks(BLOCK))
-            .map(|(xyz, t)| {
+            .enumerate()
+            .map(|(b, (xyz, t))| {
                 let mut o = BlockOut {
-                    keep: vec![false; xyz.len()],
+                    base: b * BLOCK,
+                    len: xyz.len(),
+                    kept: Vec::with_capacity(xyz.len()),
                     xyz: Vec::with_capacity(xyz.len()),
                     counts: PointCounts {
                         input: xyz.len() as u64,
@@ -373,6 +418,8 @@ impl Georeferencer {
                     },
                     bbox: None,
                 };
+                // The times are sorted in a capture: the track cursor `hint` moves forward
+                // (one comparison per point; a binary search only on a jump).
                 let mut hint = 1;
                 for i in 0..xyz.len() {
                     if let Some(r) = f.test(xyz[i]) {
@@ -387,7 +434,7 @@ impl Georeferencer {
                             let p = xyz[i].map(f64::from);
                             let q = apply(&rots[k], p, tau, a);
                             o.xyz.push([q[0] as f32, q[1] as f32, q[2] as f32]);
-                            o.keep[i] = true;
+                            o.kept.push(i as u32);
                         }
                         Locate::Gap => o.counts.dropped_gap += 1,
                         Locate::Outside => o.counts.dropped_outside_track += 1,
@@ -422,7 +469,9 @@ impl Georeferencer {
                 let xyz = &c.xyz[s..e];
                 let t = &times[s..e];
                 let mut o = BlockOut {
-                    keep: vec![false; xyz.len()],
+                    base: s,
+                    len: e - s,
+                    kept: Vec::new(),
                     xyz: Vec::new(),
                     counts: PointCounts {
                         input: xyz.len() as u64,
@@ -463,7 +512,7 @@ impl Georeferencer {
                     if let Some((k, a)) = slot {
                         let q = apply(&rots[*k], xyz[i].map(f64::from), tau, *a);
                         o.xyz.push([q[0] as f32, q[1] as f32, q[2] as f32]);
-                        o.keep[i] = true;
+                        o.kept.push(i as u32);
                     }
                 }
                 o.counts.output = o.xyz.len() as u64;
@@ -475,9 +524,7 @@ impl Georeferencer {
     }
 
     fn assemble(&mut self, c: &PointCloud, outs: Vec<BlockOut>) -> PointCloud {
-        let mut mask = Vec::with_capacity(c.len());
-        let mut xyz = Vec::with_capacity(outs.iter().map(|o| o.xyz.len()).sum());
-        for o in outs {
+        for o in &outs {
             self.counts.add(&o.counts);
             if let Some(b) = o.bbox {
                 match &mut self.bbox {
@@ -485,52 +532,50 @@ impl Georeferencer {
                     None => self.bbox = Some(b),
                 }
             }
-            mask.extend_from_slice(&o.keep);
-            xyz.extend_from_slice(&o.xyz);
         }
-        self.compact(c, &mask, xyz)
+        self.compact(c, &outs)
     }
 
-    fn compact(&self, c: &PointCloud, mask: &[bool], xyz: Vec<[f32; 3]>) -> PointCloud {
-        fn keep<T: Copy + Send + Sync>(col: &Option<Vec<T>>, mask: &[bool]) -> Option<Vec<T>> {
-            col.as_ref().map(|v| {
-                v.iter()
-                    .zip(mask)
-                    .filter_map(|(x, k)| k.then_some(*x))
-                    .collect()
-            })
-        }
-        let n = xyz.len();
+    /// The output cloud: the kept points' positions and every input column of theirs, gathered
+    /// in parallel over the work units (each unit writes its own run of the output).
+    fn compact(&self, c: &PointCloud, outs: &[BlockOut]) -> PointCloud {
+        let total: usize = outs.iter().map(|o| o.kept.len()).sum();
         let pass_id = match self.cfg.pass_id {
-            Some(id) => Some(vec![id; n]),
-            None => keep(&c.pass_id, mask),
+            Some(id) => Some(vec![id; total]),
+            None => c.pass_id.as_ref().map(|v| gather(v, outs, total)),
         };
+        let mut xyz = vec![[0f32; 3]; total];
+        let mut rest: &mut [[f32; 3]] = &mut xyz;
+        let mut pieces = Vec::with_capacity(outs.len());
+        for o in outs {
+            let (head, tail) = rest.split_at_mut(o.xyz.len());
+            pieces.push((head, &o.xyz));
+            rest = tail;
+        }
+        pieces
+            .into_par_iter()
+            .for_each(|(dst, src)| dst.copy_from_slice(src));
         PointCloud {
             origin: self.origin,
             xyz,
             frame: self.frame(),
             crs_wkt: self.frame().wkt(),
-            reflectance: keep(&c.reflectance, mask),
-            rgb: keep(&c.rgb, mask),
-            time: keep(&c.time, mask),
+            reflectance: c.reflectance.as_ref().map(|v| gather(v, outs, total)),
+            rgb: c.rgb.as_ref().map(|v| gather(v, outs, total)),
+            time: c.time.as_ref().map(|v| gather(v, outs, total)),
             time_reference: c.time_reference,
-            laser_id: keep(&c.laser_id, mask),
-            return_type: keep(&c.return_type, mask),
-            scan_id: keep(&c.scan_id, mask),
+            laser_id: c.laser_id.as_ref().map(|v| gather(v, outs, total)),
+            return_type: c.return_type.as_ref().map(|v| gather(v, outs, total)),
+            scan_id: c.scan_id.as_ref().map(|v| gather(v, outs, total)),
             pass_id,
-            cluster_id: keep(&c.cluster_id, mask),
-            label: keep(&c.label, mask),
+            cluster_id: c.cluster_id.as_ref().map(|v| gather(v, outs, total)),
+            label: c.label.as_ref().map(|v| gather(v, outs, total)),
             extra: c
                 .extra
                 .iter()
                 .map(|e| ExtraColumn {
                     name: e.name.clone(),
-                    values: e
-                        .values
-                        .iter()
-                        .zip(mask)
-                        .filter_map(|(x, k)| k.then_some(*x))
-                        .collect(),
+                    values: gather(&e.values, outs, total),
                 })
                 .collect(),
         }

@@ -15,7 +15,8 @@
 //! Pipeline: [`gnss::load_track`] (GRAP TXT, NMEA, CSV, NavSatFix/MCAP → UTM via [`utm`], dated
 //! by [`time`], checked by [`track`]) → [`Georeferencer`] (smoothing, attitude, sensor-frame
 //! [`filter`]s, per-point or per-chunk interpolation, streaming blocks in parallel) → optional
-//! [`split`] into trees and [`merge`] of passes.
+//! [`split`] into trees and [`merge`] of passes. [`stream`] drives it over inputs larger than
+//! memory, straight into the output files.
 #![deny(missing_docs)]
 // `!(x > lo)` is meant: NaN fails every test and is rejected, which `x <= lo` would not do.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -28,6 +29,7 @@ pub mod gnss;
 pub mod merge;
 pub mod mount;
 pub mod split;
+pub mod stream;
 pub mod summary;
 pub mod time;
 pub mod track;
@@ -41,6 +43,7 @@ pub use georef::{Georeferencer, georeference, time_span};
 pub use gnss::{GnssConfig, GnssFormat, load_track};
 pub use merge::merge_passes;
 pub use mount::{Attitude, world_from_sensor};
+pub use stream::{BlockSource, Pass, StreamOptions, StreamReport, TreeSplit, georeference_to_file};
 pub use summary::GeorefSummary;
 pub use track::{Track, TrackReport};
 pub use utm::UtmZone;

@@ -37,6 +37,10 @@ pub struct SplitConfig {
     pub min_tree_spacing_m: f64,
     /// Least (smoothed) points in a trunk's bin.
     pub min_trunk_points: usize,
+    /// Most points kept to find the trunks when a capture is streamed ([`crate::stream`]): every
+    /// k-th georeferenced point, k = ⌈input points / sample_points⌉, each counting k in the
+    /// histogram (k = 1, the whole row, below this size).
+    pub sample_points: usize,
 }
 
 impl Default for SplitConfig {
@@ -48,6 +52,7 @@ impl Default for SplitConfig {
             smooth_bins: 3,
             min_tree_spacing_m: 0.5,
             min_trunk_points: 20,
+            sample_points: 1 << 20,
         }
     }
 }
@@ -166,6 +171,17 @@ pub fn auto_boundaries(
     axis: &RowAxis,
     cfg: &SplitConfig,
 ) -> (Vec<f64>, Vec<f64>) {
+    auto_boundaries_weighted(cloud, axis, cfg, 1.0)
+}
+
+/// [`auto_boundaries`] on a sample of the row in which each point stands for `weight` points
+/// (the histogram counts `weight` per point, so `min_trunk_points` keeps its meaning).
+pub fn auto_boundaries_weighted(
+    cloud: &PointCloud,
+    axis: &RowAxis,
+    cfg: &SplitConfig,
+    weight: f64,
+) -> (Vec<f64>, Vec<f64>) {
     if cloud.is_empty() || !(cfg.bin_m > 0.0) {
         return (vec![], vec![]);
     }
@@ -185,7 +201,7 @@ pub fn auto_boundaries(
         let z = f64::from(p[2]) + cloud.origin[2] - ground;
         if z >= cfg.trunk_band_m[0] && z < cfg.trunk_band_m[1] {
             let b = (((s[i] - smin) / cfg.bin_m) as usize).min(nb - 1);
-            hist[b] += 1.0;
+            hist[b] += weight;
         }
     }
     let w = cfg.smooth_bins.max(1);

@@ -1,12 +1,19 @@
 //! `fruitcloud georef` — LiDAR capture (or timed sensor-frame cloud) + GNSS track → UTM cloud.
 //! Glue only: flags override `georef::GeorefConfig` (section `[georef]`; the decoder reads
-//! `[decode]`), the libraries decode, georeference, merge passes and split trees.
+//! `[decode]`), the libraries decode, georeference, merge passes and split trees. Inputs are
+//! streamed (`georef::stream`): the capture is read again instead of held, so its size is not
+//! bounded by memory.
 
 use crate::common::{Common, spinner};
 use crate::say;
 use anyhow::{Context, Result, bail};
-use georef::split::{RowAxis, auto_boundaries, read_boundaries, split, tree_file_name};
-use georef::{GeorefConfig, GnssFormat, Interpolation, Orientation, georeference, load_track};
+use georef::stream::{Blocks, SourceScan};
+use georef::{
+    BlockSource, GeorefConfig, Georeferencer, GnssFormat, Interpolation, Orientation, Pass,
+    StreamOptions, TreeSplit, georeference_to_file, load_track,
+};
+use pcap_velodyne::Scans;
+use pointcloud::io::WriteOptions;
 use pointcloud::{PointCloud, TimeReference};
 use std::path::{Path, PathBuf};
 
@@ -74,23 +81,147 @@ fn is_capture(p: &Path) -> bool {
     matches!(ext.as_str(), "pcap" | "pcapng" | "mcap")
 }
 
-fn load_lidar(path: &Path, common: &Common) -> Result<(PointCloud, Option<serde_json::Value>)> {
-    if is_capture(path) {
-        let dcfg: pcap_velodyne::DecodeConfig = common.section("decode")?;
-        let mut d = pcap_velodyne::decode_file(path, &dcfg)
-            .with_context(|| format!("decoding {}", path.display()))?;
-        pcap_velodyne::to_unix_utc(&mut d.cloud, &d.summary)?;
-        Ok((d.cloud, Some(serde_json::to_value(&d.summary)?)))
-    } else {
-        let mut c = pointcloud::io::read(path, None)?;
-        if c.time.is_none() {
-            bail!("{}: the cloud has no time column", path.display());
+fn source_err(e: impl std::error::Error + Send + Sync + 'static) -> georef::Error {
+    georef::Error::Source(Box::new(e))
+}
+
+/// A capture decoded by pcap-velodyne's streaming `Scans`, rotations gathered into blocks of at
+/// least `block_points` points, dated with the UTC hour its first read (the scan) found.
+struct CaptureSource {
+    path: PathBuf,
+    cfg: pcap_velodyne::DecodeConfig,
+    block_points: usize,
+    summary: Option<pcap_velodyne::DecodeSummary>,
+}
+
+impl BlockSource for CaptureSource {
+    fn scan(&mut self) -> georef::Result<SourceScan> {
+        let mut scans = Scans::open(&self.path, &self.cfg).map_err(source_err)?;
+        for s in &mut scans {
+            s.map_err(source_err)?;
         }
-        if c.time_reference == TimeReference::Unknown {
-            // Files without a declared epoch: Unix UTC seconds is the only absolute scale accepted.
-            c.time_reference = TimeReference::UnixUtc;
+        let s = scans.summary();
+        // The span of the dated points, as to_unix_utc dates them (t + hour).
+        let mut probe = PointCloud::new(pointcloud::Frame::Sensor);
+        probe.time = Some(s.time_range_past_hour_s.map(Vec::from).unwrap_or_default());
+        probe.time_reference = TimeReference::PastHour;
+        pcap_velodyne::to_unix_utc(&mut probe, &s).map_err(source_err)?;
+        let span = georef::time_span(&probe)?;
+        let points = s.points;
+        self.summary = Some(s);
+        Ok(SourceScan { span, points })
+    }
+
+    fn blocks(&mut self) -> georef::Result<Blocks<'_>> {
+        let Some(summary) = self.summary.clone() else {
+            return Err(georef::Error::Input(format!(
+                "{}: scan the capture before reading its blocks",
+                self.path.display()
+            )));
+        };
+        let mut scans = Scans::open(&self.path, &self.cfg).map_err(source_err)?;
+        let n = self.block_points;
+        let mut done = false;
+        Ok(Box::new(std::iter::from_fn(move || {
+            let mut b = pcap_velodyne::CloudBuilder::default();
+            let mut len = 0;
+            while !done && len < n {
+                match scans.next() {
+                    None => done = true,
+                    Some(Err(e)) => {
+                        done = true;
+                        return Some(Err(source_err(e)));
+                    }
+                    Some(Ok(scan)) => {
+                        len += scan.points.len();
+                        b.push(&scan.points);
+                    }
+                }
+            }
+            if len == 0 {
+                return None;
+            }
+            let mut c = b.finish();
+            Some(
+                pcap_velodyne::to_unix_utc(&mut c, &summary)
+                    .map(|()| c)
+                    .map_err(source_err),
+            )
+        })))
+    }
+}
+
+/// One --lidar input.
+enum LidarSource {
+    Capture(Box<CaptureSource>),
+    Cloud(CloudFileSource),
+}
+
+impl LidarSource {
+    /// The decoder's summary of a capture (after the scan).
+    fn decode_summary(&self) -> Option<&pcap_velodyne::DecodeSummary> {
+        match self {
+            LidarSource::Capture(c) => c.summary.as_ref(),
+            LidarSource::Cloud(_) => None,
         }
-        Ok((c, None))
+    }
+}
+
+impl BlockSource for LidarSource {
+    fn blocks(&mut self) -> georef::Result<Blocks<'_>> {
+        match self {
+            LidarSource::Capture(c) => c.blocks(),
+            LidarSource::Cloud(c) => c.blocks(),
+        }
+    }
+
+    fn scan(&mut self) -> georef::Result<SourceScan> {
+        match self {
+            LidarSource::Capture(c) => c.scan(),
+            LidarSource::Cloud(c) => c.scan(),
+        }
+    }
+}
+
+/// A sensor-frame cloud file with Unix UTC times, read in chunks.
+struct CloudFileSource {
+    path: PathBuf,
+    block_points: usize,
+}
+
+impl BlockSource for CloudFileSource {
+    fn blocks(&mut self) -> georef::Result<Blocks<'_>> {
+        let mut r = pointcloud::io::open_reader(&self.path, None)?;
+        let (n, path) = (self.block_points, self.path.clone());
+        let mut done = false;
+        Ok(Box::new(std::iter::from_fn(move || {
+            if done {
+                return None;
+            }
+            let mut c = match r.read_chunk(n) {
+                Ok(c) => c,
+                Err(e) => {
+                    done = true;
+                    return Some(Err(e.into()));
+                }
+            };
+            if c.is_empty() {
+                return None;
+            }
+            if c.time.is_none() {
+                done = true;
+                return Some(Err(georef::Error::Input(format!(
+                    "{}: the cloud has no time column",
+                    path.display()
+                ))));
+            }
+            if c.time_reference == TimeReference::Unknown {
+                // Files without a declared epoch: Unix UTC seconds is the only absolute scale
+                // accepted.
+                c.time_reference = TimeReference::UnixUtc;
+            }
+            Some(Ok(c))
+        })))
     }
 }
 
@@ -150,22 +281,63 @@ pub fn run(args: Args) -> Result<()> {
             args.gnss.len()
         );
     }
+    let dcfg: pcap_velodyne::DecodeConfig = args.common.section("decode")?;
+    let mut sources = Vec::new();
+    for lidar in &args.lidar {
+        sources.push(if is_capture(lidar) {
+            LidarSource::Capture(Box::new(CaptureSource {
+                path: lidar.clone(),
+                cfg: dcfg.clone(),
+                block_points: cfg.stream_chunk_points,
+                summary: None,
+            }))
+        } else {
+            LidarSource::Cloud(CloudFileSource {
+                path: lidar.clone(),
+                block_points: cfg.stream_chunk_points,
+            })
+        });
+    }
+    let sp = spinner("georef");
+    let n_passes = sources.len();
     let mut passes = Vec::new();
-    let mut summaries = Vec::new();
-    let mut decodes = Vec::new();
-    for (i, lidar) in args.lidar.iter().enumerate() {
+    for (i, source) in sources.iter_mut().enumerate() {
+        let lidar = &args.lidar[i];
         let gnss = &args.gnss[if args.gnss.len() == 1 { 0 } else { i }];
-        let sp = spinner(&format!("pass {i}: decoding"));
-        let (cloud, dsum) = load_lidar(lidar, &args.common)?;
-        sp.set_message(format!("pass {i}: georeferencing"));
-        let anchor = georef::time_span(&cloud)?.start;
-        let (track, report) = load_track(gnss, &cfg.gnss, anchor)?;
+        sp.set_message(format!(
+            "pass {i}: reading the times of {}",
+            lidar.display()
+        ));
+        let scan = source
+            .scan()
+            .with_context(|| format!("reading {}", lidar.display()))?;
+        let (track, report) = load_track(gnss, &cfg.gnss, scan.span.start)?;
         let mut pcfg = cfg.clone();
-        if args.lidar.len() > 1 && pcfg.pass_id.is_none() {
+        if n_passes > 1 && pcfg.pass_id.is_none() {
             pcfg.pass_id = Some(i as u16);
         }
-        let (out, summary) = georeference(&cloud, track, report, &pcfg)?;
-        sp.finish_and_clear();
+        let georef = Georeferencer::new(track, report, scan.span, &pcfg)?;
+        passes.push(Pass {
+            source,
+            georef,
+            input_points: scan.points,
+        });
+    }
+    let split = match args.split_trees.as_deref() {
+        None => None,
+        Some("auto") => Some(TreeSplit::Auto),
+        Some(file) => Some(TreeSplit::File(PathBuf::from(file))),
+    };
+    let opts = StreamOptions {
+        output: args.output.clone(),
+        format: None,
+        write: WriteOptions::default(),
+        split,
+    };
+    let report = georeference_to_file(&mut passes, &opts, &mut |m| sp.set_message(m.to_string()))?;
+    drop(passes);
+    sp.finish_and_clear();
+    for (i, summary) in report.summaries.iter().enumerate() {
         say!(
             "pass {i}: {} → {} points, overlap {:.3} s, bearing {:.1}°, {:.3} m/s",
             summary.points.input,
@@ -177,59 +349,37 @@ pub fn run(args: Args) -> Result<()> {
         for w in &summary.warnings {
             say!("warning: {w}");
         }
-        passes.push(out);
-        summaries.push(summary);
-        decodes.push(dsum);
     }
-    let row = if passes.len() == 1 {
-        passes.pop().expect("one pass")
-    } else {
-        georef::merge_passes(&passes, None)?
-    };
-    pointcloud::io::write(&args.output, &row, None)
-        .with_context(|| format!("writing {}", args.output.display()))?;
-    say!("wrote {} ({} points)", args.output.display(), row.len());
-    let mut trees_json = Vec::new();
-    if let Some(spec) = &args.split_trees {
-        let s0 = &summaries[0];
-        let axis = RowAxis::from_bearing([s0.origin[0], s0.origin[1]], s0.attitude.bearing_deg);
-        let bounds = if spec == "auto" {
-            let (trunks, b) = auto_boundaries(&row, &axis, &cfg.split);
-            say!("found {} trunk(s)", trunks.len());
-            b
-        } else {
-            read_boundaries(Path::new(spec), &axis)?
-        };
-        let dir = args.output.parent().unwrap_or(Path::new(""));
-        let tag = args
-            .output
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "row".into());
-        let ext = args
-            .output
-            .extension()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        for (i, tree) in split(&row, &axis, &bounds).into_iter().enumerate() {
-            let path = dir.join(tree_file_name(i + 1, &tag, &ext));
-            pointcloud::io::write(&path, &tree, None)
-                .with_context(|| format!("writing {}", path.display()))?;
-            trees_json.push(serde_json::json!({
-                "file": path.display().to_string(),
-                "points": tree.len(),
-                "s_m": [bounds[i], bounds[i + 1]],
-            }));
-        }
+    say!(
+        "wrote {} ({} points)",
+        args.output.display(),
+        report.output_points
+    );
+    if let Some(t) = &report.trunks {
+        say!("found {} trunk(s)", t.len());
+    }
+    let trees_json: Vec<serde_json::Value> = report
+        .trees
+        .iter()
+        .map(|t| {
+            serde_json::json!({
+                "file": t.file.display().to_string(),
+                "points": t.points,
+                "s_m": t.s_m,
+            })
+        })
+        .collect();
+    if args.split_trees.is_some() {
         say!("wrote {} tree file(s)", trees_json.len());
     }
-    let mut v = serde_json::to_value(&summaries[0])?;
+    let decode = sources[0].decode_summary();
+    let mut v = serde_json::to_value(&report.summaries[0])?;
     if let Some(o) = v.as_object_mut() {
         o.insert("output".into(), args.output.display().to_string().into());
-        o.insert("output_points".into(), row.len().into());
-        o.insert("decode".into(), serde_json::to_value(&decodes[0])?);
-        if summaries.len() > 1 {
-            o.insert("passes".into(), serde_json::to_value(&summaries)?);
+        o.insert("output_points".into(), report.output_points.into());
+        o.insert("decode".into(), serde_json::to_value(decode)?);
+        if report.summaries.len() > 1 {
+            o.insert("passes".into(), serde_json::to_value(&report.summaries)?);
         }
         if args.split_trees.is_some() {
             o.insert("trees".into(), trees_json.into());
