@@ -50,7 +50,9 @@ struct Sim {
     track: PathBuf,
 }
 
-/// A VLP-16 on its side (10 Hz, 2° steps) and a 20 Hz GRAP TXT track, ±5 s around the capture.
+/// A VLP-16 on its side (10 Hz, 2° steps) and a 20 Hz GRAP TXT track, ±12 s (1.5 m) around
+/// the capture, so every per-segment heading has its full 2 m of track centred on it (at the
+/// track's ends the window is one-sided and the chord leans off the tangent on a curve).
 fn simulate(dir: &Path, gnss_noise_m: f64, range_noise_m: f64, seed: u64) -> Sim {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let tau = LEVER_ARM_H1_M;
@@ -116,8 +118,8 @@ fn simulate(dir: &Path, gnss_noise_m: f64, range_noise_m: f64, seed: u64) -> Sim
     };
     let day0 = (T0 / DAY_S).floor() * DAY_S;
     let mut txt = String::new();
-    for k in 0..((DURATION_S + 10.0) * 20.0) as i64 {
-        let t = T0 - 5.0 + k as f64 * 0.05;
+    for k in 0..((DURATION_S + 24.0) * 20.0) as i64 {
+        let t = T0 - 12.0 + k as f64 * 0.05;
         let a = antenna(t);
         let sod = t - day0;
         let hhmmss = (sod / 3600.0).floor() * 10_000.0
@@ -207,7 +209,8 @@ fn per_segment_heading_follows_a_curved_pass_noise_free() {
     );
     // The heading turns by 24 s × 0.125 m/s / 12 m = 14.3° over the pass.
     let [lo, hi] = s.attitude.segment_bearing_range_deg.unwrap();
-    let (b0, b1) = (bearing_deg(T0), bearing_deg(T0 + DURATION_S));
+    // Counter-clockwise: the bearing falls from 342.8° to 328.5°.
+    let (b0, b1) = (bearing_deg(T0 + DURATION_S), bearing_deg(T0));
     assert!(
         (lo - b0).abs() < 0.5 && (hi - b1).abs() < 0.5,
         "{lo} {hi} {b0} {b1}"
