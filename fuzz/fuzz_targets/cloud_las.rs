@@ -1,0 +1,3 @@
+#![no_main]
+//! LAS cloud files through the chunked reader.
+libfuzzer_sys::fuzz_target!(|data: &[u8]| fruitcloud_fuzz::cloud("las", data));

@@ -1,0 +1,3 @@
+#![no_main]
+//! MAT cloud files through the chunked reader.
+libfuzzer_sys::fuzz_target!(|data: &[u8]| fruitcloud_fuzz::cloud("mat", data));
