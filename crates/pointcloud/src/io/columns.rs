@@ -163,7 +163,11 @@ fn is_reserved(n: &str) -> bool {
 /// An extra column name from a file name: `scalar_` prefix dropped, spaces → `_`.
 fn extra_name(orig: &str) -> String {
     let t = orig.trim();
-    let t = if t.len() > 7 && t[..7].eq_ignore_ascii_case("scalar_") {
+    // `get`: a non-ASCII name must not be sliced inside a character.
+    let t = if t.len() > 7
+        && t.get(..7)
+            .is_some_and(|p| p.eq_ignore_ascii_case("scalar_"))
+    {
         &t[7..]
     } else {
         t

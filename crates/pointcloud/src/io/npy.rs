@@ -162,7 +162,9 @@ impl NpyReader {
             });
         }
         let q = descr.chars().next().unwrap_or(' ');
-        let descr = descr[q.len_utf8()..]
+        let descr = descr
+            .get(q.len_utf8()..)
+            .unwrap_or("")
             .split(q)
             .next()
             .ok_or_else(|| bad("a quoted dtype"))?;
