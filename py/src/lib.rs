@@ -502,8 +502,9 @@ fn default_config(stage: &str) -> PyResult<String> {
         "decode" => to_json(&pcap_velodyne::DecodeConfig::default()),
         "georef" => to_json(&georef::GeorefConfig::default()),
         "project" => to_json(&project::multiview::ProjectConfig::default()),
+        "simulate" => to_json(&sim::SimConfig::default()),
         other => Err(PyValueError::new_err(format!(
-            "no stage {other:?}; stages: decode, georef, project, detect, eval, sor, dbscan"
+            "no stage {other:?}; stages: decode, georef, project, detect, eval, sor, dbscan, simulate"
         ))),
     }
 }
@@ -876,6 +877,100 @@ fn stitch_tiles<'py>(
     Ok((labels, out.scores))
 }
 
+/// write_mask(path, labels, scores) -> None
+///
+/// Writes an instance label image as an 8/16-bit grayscale PNG (8-bit when every label fits) and
+/// its `STEM.json` score sidecar, atomically — the mask directory layout `fruitcloud project
+/// --masks DIR` reads.
+#[pyfunction]
+fn write_mask(
+    py: Python<'_>,
+    path: PathBuf,
+    labels: &Bound<'_, PyAny>,
+    scores: &Bound<'_, PyDict>,
+) -> PyResult<()> {
+    let d = PyDict::new(py);
+    d.set_item("mask", (labels, scores))?;
+    let mut mm = memory_masks(&d)?;
+    let m = mm.masks.remove("mask").expect("inserted");
+    py.allow_threads(|| project::mask::write_png(&path, &m))
+        .map_err(project_err)
+}
+
+/// read_mask(path) -> (labels uint16 H×W, {id: score})
+///
+/// Reads an 8/16-bit grayscale label PNG and its `STEM.json` sidecar (scores) when present.
+#[pyfunction]
+fn read_mask<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+) -> PyResult<(
+    Bound<'py, numpy::PyArray2<u16>>,
+    std::collections::BTreeMap<u16, f64>,
+)> {
+    let m = py
+        .allow_threads(|| project::mask::read_png(&path))
+        .map_err(project_err)?;
+    let (w, h) = (m.width as usize, m.height as usize);
+    Ok((m.labels.into_pyarray(py).reshape([h, w])?, m.scores))
+}
+
+fn sim_err(e: sim::Error) -> PyErr {
+    match e {
+        sim::Error::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        sim::Error::Io { .. } => PyIOError::new_err(e.to_string()),
+        sim::Error::PointCloud(c) => cloud_err(c),
+        sim::Error::Velodyne(v) => pcap_err(v),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+/// simulate(out_dir, config_json=None, passes="h1-e,h1-w", pcap=True, mcap=True, truth_cloud=True)
+///   -> summary_json
+///
+/// The synthetic orchard row of `fruitcloud simulate` (`sim::output::simulate`): a virtual MTLS
+/// scans it pass by pass and the real formats are written under `out_dir` (lidar/PASS.pcap and
+/// .mcap, gnss/PASS.txt and .nmea, gt/annotations/TreeNN/*.txt, gt/field_counts.csv, truth/...).
+/// `config_json` overrides fields of `sim::SimConfig` (nested objects merge field by field).
+#[pyfunction]
+#[pyo3(signature = (out_dir, config_json=None, passes="h1-e,h1-w", pcap=true, mcap=true, truth_cloud=true))]
+fn simulate(
+    py: Python<'_>,
+    out_dir: PathBuf,
+    config_json: Option<&str>,
+    passes: &str,
+    pcap: bool,
+    mcap: bool,
+    truth_cloud: bool,
+) -> PyResult<String> {
+    let mut cfg = sim::SimConfig::default();
+    if let Some(j) = config_json {
+        let mut base =
+            serde_json::to_value(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let over: serde_json::Value = serde_json::from_str(j)
+            .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
+        merge_json(&mut base, over);
+        cfg = serde_json::from_value(base)
+            .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
+    }
+    let passes = sim::mtls::PassSpec::parse_list(passes).map_err(sim_err)?;
+    // `..Default` keeps this compiling as RunOptions grows (cameras, RGB-D).
+    #[allow(clippy::needless_update)]
+    let opts = sim::output::RunOptions {
+        passes,
+        pcap,
+        mcap,
+        truth_cloud,
+        ..sim::output::RunOptions::default()
+    };
+    let summary = py
+        .allow_threads(|| sim::output::simulate(&cfg, &opts, &out_dir, &|_, _, _| {}))
+        .map_err(sim_err)?;
+    to_json(&summary)
+}
+
 /// The native module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -894,5 +989,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(project_masks, m)?)?;
     m.add_function(wrap_pyfunction!(tile_grid, m)?)?;
     m.add_function(wrap_pyfunction!(stitch_tiles, m)?)?;
+    m.add_function(wrap_pyfunction!(write_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(read_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
     Ok(())
 }

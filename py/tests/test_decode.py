@@ -66,3 +66,13 @@ def test_read_pcap_frames_and_mcap(shared_data):
     p = fruitcloud.read_pcap(shared_data / GRAP)
     assert len(m["x"]) == len(p["x"])
     assert np.array_equal(m["time_us"], p["time_us"])
+
+
+def test_read_pcap_columns_are_moved_not_copied(shared_data):
+    """Each column is the Rust Vec handed to numpy (the array does not own its data: its base is
+    the Rust container), so the binding adds no per-point copy."""
+    pts = fruitcloud.read_pcap(shared_data / GRAP)
+    for k in KEYS:
+        a = pts[k]
+        assert a.base is not None and not a.flags.owndata, k
+        assert a.flags.c_contiguous and a.ndim == 1, k

@@ -22,9 +22,11 @@ from ._native import (
     dbscan,
     kmeans,
     read_cloud,
+    read_mask,
     statistical_outlier_removal,
     version,
     write_cloud,
+    write_mask,
 )
 
 __all__ = [
@@ -41,6 +43,9 @@ __all__ = [
     "detect",
     "evaluate",
     "default_config",
+    "simulate",
+    "read_mask",
+    "write_mask",
     "version",
 ]
 __version__ = version()
@@ -49,7 +54,8 @@ PathLike = Union[str, "os.PathLike[str]"]
 
 
 def default_config(stage: str) -> Dict[str, Any]:
-    """The default configuration of a stage (``detect``, ``eval``, ``sor``, ``dbscan``) as a dict."""
+    """The default configuration of a stage (``decode``, ``georef``, ``project``, ``detect``,
+    ``eval``, ``sor``, ``dbscan``, ``simulate``) as a dict."""
     return json.loads(_native.default_config(stage))
 
 
@@ -222,6 +228,8 @@ def project(
     association: Optional[str] = None,
     fp_model: Optional[str] = "default",
     config: Optional[Mapping[str, Any]] = None,
+    gt: Optional[PathLike] = None,
+    eval_config: Optional[Mapping[str, Any]] = None,
 ) -> Dict[str, Any]:
     """Projects 2D instance masks from many photos onto a cloud (P7, METHODS §4).
 
@@ -231,7 +239,9 @@ def project(
     {id: score})}``. ``score_min`` (paper 0.5, reference code 0.95) and ``association``
     (``"iou"`` paper, ``"either"`` reference code) override the Rust ``ProjectConfig``;
     ``fp_model`` is ``"default"`` (the published 6-feature SVM), ``None``/``"none"`` or a model
-    JSON path. Returns ``{"detections", "summary", "point_score", "point_detections", "cloud"}``.
+    JSON path. ``gt`` (a GRAP annotation directory or file) adds ``metrics`` to the summary, as
+    ``fruitcloud project --gt`` does (``eval_config`` overrides the Rust ``EvalConfig``). Returns
+    ``{"detections", "summary", "point_score", "point_detections", "cloud"}``.
     """
     cfg = dict(config or {})
     if score_min is not None:
@@ -245,5 +255,47 @@ def project(
     else:
         dets, summary, score, count = _native.project_masks(
             os.fspath(cameras), dict(cloud), os.fspath(masks), None, json.dumps(cfg) if cfg else None, fp)
-    return {"detections": json.loads(dets)["detections"], "summary": json.loads(summary),
-            "point_score": score, "point_detections": count, "cloud": cloud}
+    out = {"detections": json.loads(dets)["detections"], "summary": json.loads(summary),
+           "point_score": score, "point_detections": count, "cloud": cloud}
+    if gt is not None:
+        ev = evaluate(out["detections"], gt, cloud=cloud, config=eval_config)
+        out["summary"]["metrics"] = ev["metrics"]
+        if ev.get("field") is not None:
+            out["summary"]["field_metrics"] = ev["field"]
+    return out
+
+
+def simulate(
+    out: PathLike,
+    trees: Optional[int] = None,
+    seed: Optional[int] = None,
+    passes: Union[str, Sequence[str]] = "h1-e,h1-w",
+    config: Optional[Mapping[str, Any]] = None,
+    pcap: bool = True,
+    mcap: bool = True,
+    truth_cloud: bool = True,
+) -> Dict[str, Any]:
+    """Simulates an orchard row scanned by a virtual MTLS, as ``fruitcloud simulate`` does, and
+    writes the real formats under ``out``: ``lidar/PASS.pcap`` (and ``.mcap``), ``gnss/PASS.txt``
+    (GRAP TXT, UTM zone of the scene) and ``.nmea``, ``gt/annotations/TreeNN/*.txt``,
+    ``gt/field_counts.csv``, ``truth/...`` and ``scene.json``.
+
+    ``trees`` and ``seed`` override the Rust ``SimConfig`` (``default_config("simulate")``), as
+    does ``config`` (nested dicts, unknown keys are errors); ``passes`` is a comma-separated list
+    or a sequence of ``h1-e, h1-w, h2-e, h2-w`` (optionally ``-af``). Same seed → identical bytes.
+    Returns the summary dict (files written, fruits per tree, points per pass).
+    """
+    cfg: Dict[str, Any] = dict(config or {})
+    if trees is not None:
+        if int(trees) < 1:
+            raise ValueError(f"trees must be at least 1, got {trees}")
+        scene = dict(cfg.get("scene", {}))
+        scene["trees"] = int(trees)
+        cfg["scene"] = scene
+    if seed is not None:
+        cfg["seed"] = int(seed)
+    if not isinstance(passes, str):
+        passes = ",".join(passes)
+    summary = _native.simulate(os.fspath(out), json.dumps(cfg) if cfg else None, passes,
+                               bool(pcap), bool(mcap), bool(truth_cloud))
+    return json.loads(summary)

@@ -159,6 +159,11 @@ class OnnxInstanceSegmenter:
             raise ImportError("OnnxInstanceSegmenter needs onnxruntime (pip install fruitcloud[onnx])") from None
         if not os.path.exists(model_path):
             raise FileNotFoundError(f"ONNX model not found: {model_path}")
+        # Picklable by its arguments (an InferenceSession is not): Dask workers rebuild it.
+        self._args = (os.fspath(model_path), score_min, mask_threshold,
+                      None if class_ids is None else list(class_ids), scale,
+                      None if providers is None else list(providers),
+                      None if output_names is None else dict(output_names))
         self.session = ort.InferenceSession(os.fspath(model_path), providers=list(providers or ["CPUExecutionProvider"]))
         inp = self.session.get_inputs()
         if len(inp) != 1:
@@ -177,6 +182,9 @@ class OnnxInstanceSegmenter:
             raise ValueError(f"{model_path}: outputs {missing} not found among {names} (pass output_names=...)")
         self.names = wanted
         self.has_labels = wanted["labels"] in names
+
+    def __reduce__(self):
+        return (OnnxInstanceSegmenter, self._args)
 
     def __call__(self, image: np.ndarray) -> LabelsAndScores:
         image = _check_image(image)

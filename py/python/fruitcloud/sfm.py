@@ -6,13 +6,13 @@ segmenter runs in Python."""
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Dict, Iterable, Mapping, Optional, Tuple, Union
+from typing import Any, Callable, Dict, Mapping, Optional, Tuple, Union
 
 import numpy as np
 
 from . import _native
 
-__all__ = ["segment_photo", "detect"]
+__all__ = ["segment_photo", "segment_photos", "detect", "write_masks", "read_masks"]
 
 
 def _load_image(img: Union[np.ndarray, str, os.PathLike]) -> np.ndarray:
@@ -46,18 +46,25 @@ def segment_photo(image: np.ndarray, segmenter: Callable[[np.ndarray], Tuple[np.
     return labels, dict(scores)
 
 
-def detect(images: Mapping[str, Any], cameras: Union[str, os.PathLike], cloud: Mapping[str, np.ndarray],
-           segmenter: Callable[[np.ndarray], Tuple[np.ndarray, Dict[int, float]]], tiles: Optional[str] = "p7",
-           config: Optional[Mapping[str, Any]] = None, fp_model: Optional[str] = "default",
-           progress: bool = True) -> Dict[str, Any]:
-    """Runs tiling → segmentation → stitching → projection (P7) on a photo set.
+def _stem(name: Any) -> str:
+    return os.path.splitext(os.path.basename(str(name)))[0]
 
-    ``images`` maps image stems (or names) to H×W×3 uint8 arrays or image paths; ``cameras`` is a
-    COLMAP model directory, a Metashape XML or a Bundler .out; ``cloud`` a cloud dict (float64
-    ``x, y, z``). Returns :func:`fruitcloud.project`'s result plus the photo masks."""
-    from . import project as _project
 
+def segment_photos(images: Mapping[str, Any], segmenter: Callable[[np.ndarray], Tuple[np.ndarray, Dict[int, float]]],
+                   tiles: Optional[str] = "p7", progress: bool = False,
+                   client: Any = None, batch_size: int = 8) -> Dict[str, Tuple[np.ndarray, Dict[int, float]]]:
+    """Segments every photo (tiled and stitched as in :func:`segment_photo`) and returns
+    ``{stem: (labels, scores)}`` in the order of ``images``.
+
+    With a ``dask.distributed`` ``client`` the photos go to the cluster in batches of
+    ``batch_size`` (:func:`fruitcloud.distributed.segment_batches`); the segmenter must then be
+    picklable (the shipped ones are, the ONNX one by its model path). The result is the same as a
+    local run."""
     items = list(images.items())
+    if client is not None:
+        from .distributed import segment_batches
+
+        return segment_batches(items, segmenter, client=client, batch_size=batch_size, tiles=tiles)
     bar = None
     if progress:
         try:
@@ -67,12 +74,54 @@ def detect(images: Mapping[str, Any], cameras: Union[str, os.PathLike], cloud: M
             bar = None
     masks: Dict[str, Tuple[np.ndarray, Dict[int, float]]] = {}
     for name, img in items:
-        stem = os.path.splitext(os.path.basename(str(name)))[0]
-        masks[stem] = segment_photo(_load_image(img), segmenter, tiles)
+        masks[_stem(name)] = segment_photo(_load_image(img), segmenter, tiles)
         if bar is not None:
             bar.update(1)
     if bar is not None:
         bar.close()
-    out = _project(cameras, masks, cloud, config=config, fp_model=fp_model)
+    return masks
+
+
+def detect(images: Mapping[str, Any], cameras: Union[str, os.PathLike], cloud: Mapping[str, np.ndarray],
+           segmenter: Callable[[np.ndarray], Tuple[np.ndarray, Dict[int, float]]], tiles: Optional[str] = "p7",
+           config: Optional[Mapping[str, Any]] = None, fp_model: Optional[str] = "default",
+           progress: bool = True, gt: Optional[Union[str, os.PathLike]] = None,
+           client: Any = None, batch_size: int = 8) -> Dict[str, Any]:
+    """Runs tiling → segmentation → stitching → projection (P7) on a photo set.
+
+    ``images`` maps image stems (or names) to H×W×3 uint8 arrays or image paths; ``cameras`` is a
+    COLMAP model directory, a Metashape XML or a Bundler .out; ``cloud`` a cloud dict (float64
+    ``x, y, z``). ``gt`` (GRAP annotations) adds ``metrics`` to the summary, as ``fruitcloud
+    project --gt`` does. With a Dask ``client`` the segmentation runs per photo batch on the
+    cluster (:func:`segment_photos`); the projection runs here. Returns
+    :func:`fruitcloud.project`'s result plus the photo masks (``write_masks`` saves them in the
+    layout ``fruitcloud project --masks`` reads)."""
+    from . import project as _project
+
+    masks = segment_photos(images, segmenter, tiles=tiles, progress=progress, client=client, batch_size=batch_size)
+    out = _project(cameras, masks, cloud, config=config, fp_model=fp_model, gt=gt)
     out["masks"] = masks
+    return out
+
+
+def write_masks(masks: Mapping[str, Tuple[np.ndarray, Mapping[int, float]]], directory: Union[str, os.PathLike]) -> list:
+    """Writes ``{stem: (labels uint16 H×W, {id: score})}`` as ``DIR/STEM.png`` (8/16-bit label
+    image) + ``DIR/STEM.json`` (scores): the mask directory ``fruitcloud project --masks DIR``
+    reads. Returns the PNG paths."""
+    os.makedirs(directory, exist_ok=True)
+    paths = []
+    for stem, (labels, scores) in masks.items():
+        p = os.path.join(os.fspath(directory), f"{_stem(stem)}.png")
+        _native.write_mask(p, np.ascontiguousarray(labels), {int(k): float(v) for k, v in scores.items()})
+        paths.append(p)
+    return paths
+
+
+def read_masks(directory: Union[str, os.PathLike]) -> Dict[str, Tuple[np.ndarray, Dict[int, float]]]:
+    """Reads a mask directory (``STEM.png`` + optional ``STEM.json``) into ``{stem: (labels, scores)}``."""
+    out: Dict[str, Tuple[np.ndarray, Dict[int, float]]] = {}
+    for name in sorted(os.listdir(directory)):
+        if name.lower().endswith(".png"):
+            labels, scores = _native.read_mask(os.path.join(os.fspath(directory), name))
+            out[_stem(name)] = (labels, dict(scores))
     return out
