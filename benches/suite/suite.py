@@ -77,21 +77,47 @@ class Suite:
         self.work = a.work
         os.makedirs(self.work, exist_ok=True)
         self.results = {"started_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-                        "machine": machine(), "stages": {}}
+                        "machine": machine(), "stages": {}, "quick": a.quick, "repeat": a.repeat}
 
     # ---- measurement helpers -------------------------------------------------------------
+    def cached(self, key, fn):
+        """Each measured cell is kept in WORK/cells/, so a run that was cut short resumes where
+        it stopped (delete the folder, or use a new --work, to measure everything again)."""
+        import hashlib
+
+        h = hashlib.sha1(json.dumps([key, self.a.repeat]).encode()).hexdigest()[:16]
+        d = os.path.join(self.work, "cells")
+        os.makedirs(d, exist_ok=True)
+        path = os.path.join(d, h + ".json")
+        if os.path.exists(path):
+            with open(path) as f:
+                return json.load(f)
+        r = fn()
+        with open(path + ".tmp", "w") as f:
+            json.dump(r, f)
+        os.replace(path + ".tmp", path)
+        return r
+
     def stage_py(self, task, impl, inp, **params):
         args = [self.py, STAGE, task, impl, inp, "--repeat", str(self.a.repeat)]
         for k, v in params.items():
             args += [f"--{k.replace('_', '-')}", str(v)]
-        log(task, impl, os.path.basename(inp))
-        _, rss, o, _ = run_measured(args)
-        r = json.loads(o.strip().splitlines()[-1])
-        r["rss_peak_kb"] = max(r["rss_peak_kb"], rss)
-        return r
+
+        def measure():
+            log(task, impl, os.path.basename(inp))
+            _, rss, o, _ = run_measured(args)
+            r = json.loads(o.strip().splitlines()[-1])
+            r["rss_peak_kb"] = max(r["rss_peak_kb"], rss)
+            return r
+
+        return self.cached(args[1:], measure)
 
     def cmd_repeated(self, args, parse=None, cwd=None, env=None):
         """REPEAT runs of a command: wall medians, peak RSS, the last run's parsed stdout."""
+        return self.cached([str(x) for x in args], lambda: self._cmd_repeated(args, parse, cwd, env))
+
+    def _cmd_repeated(self, args, parse=None, cwd=None, env=None):
+        log(*[os.path.basename(str(x)) for x in args[:3]])
         times, peak, parsed = [], 0, None
         for _ in range(self.a.repeat):
             wall, rss, o, _ = run_measured(args, cwd=cwd, env=env)
@@ -180,7 +206,7 @@ class Suite:
 
     def stage_decode_sim(self):
         self._decode([(f"simulated pass, {t} tree(s)", os.path.join(self.simulate(t), "lidar", "h1-e.pcap"))
-                      for t in self.a.decode_trees])
+                      for t in self.lim(self.a.decode_trees)])
 
     def _decode(self, inputs):
         rows = self.results["stages"].setdefault("decode", [])
@@ -199,7 +225,7 @@ class Suite:
     def _cloud_stage(self, key, task, kind, impls):
         files = self._clouds()
         rows = self.results["stages"].setdefault(key, [])
-        for n in self.a.cloud_sizes:
+        for n in self.lim(self.a.cloud_sizes):
             row = {"size": n}
             for impl in impls:
                 try:
@@ -220,7 +246,7 @@ class Suite:
 
     def stage_pipeline(self):
         rows = []
-        for t in self.a.pipeline_trees:
+        for t in self.lim(self.a.pipeline_trees):
             d = self.simulate(t)
             cloud = os.path.join(d, "bench_cloud.ply")
             geo = self.cmd_repeated(self.georef_args(d, cloud), parse=json.loads)
@@ -243,7 +269,7 @@ class Suite:
     def stage_project(self):
         ex = self.a.examples
         rows = []
-        for photos, points in self.a.project_sizes:
+        for photos, points in self.lim(self.a.project_sizes):
             d = os.path.join(self.work, f"proj_{photos}_{points}")
             if not os.path.exists(os.path.join(d, "cloud.npy")):
                 log(f"project scene {photos} photos {points} points")
@@ -280,9 +306,26 @@ class Suite:
             ("decode", self.stage_decode_real), ("dbscan", self.stage_dbscan_unfiltered),
             ("decode", self.stage_decode_sim), ("sor", self.stage_sor), ("dbscan", self.stage_dbscan_filtered),
             ("pipeline", self.stage_pipeline), ("project", self.stage_project)) if name in want]
-        for i, step in enumerate(steps):
-            step()
-            self.save(t0, i == len(steps) - 1)
+        # Breadth first: the smallest size of every stage, then the next size of every stage...
+        # (cells measured in an earlier pass are reused), so a run cut short still has every
+        # stage, and its scaling rows as far as it got.
+        passes = max(len(self.a.decode_trees), len(self.a.cloud_sizes), len(self.a.pipeline_trees),
+                     len(self.a.project_sizes))
+        for limit in range(1, passes + 1):
+            self.limit = limit
+            self.results["stages"] = {}
+            self.results["sizes_done"] = limit
+            for step in steps:
+                try:
+                    step()
+                except Exception as e:  # noqa: BLE001 - one failing stage must not lose the others
+                    log(f"{step.__name__} failed: {e}")
+                    self.results.setdefault("errors", {})[step.__name__] = str(e)[-2000:]
+                self.save(t0, False)
+        self.save(t0, True)
+
+    def lim(self, sizes):
+        return sizes[: getattr(self, "limit", len(sizes))]
 
 
 def shared(rel):
@@ -310,6 +353,10 @@ def machine():
     for mod in ("fruitcloud", "velodyne_decoder", "sklearn", "open3d", "numpy", "scipy"):
         try:
             vers[mod] = __import__(mod).__version__
+            if mod == "velodyne_decoder":  # its __version__ lags its wheel's
+                from importlib.metadata import version as _dist_version
+
+                vers[mod] = f"{_dist_version('velodyne-decoder')} (module says {vers[mod]})"
         except Exception as e:  # noqa: BLE001
             vers[mod] = f"missing ({type(e).__name__})"
     m["versions"] = vers
@@ -354,7 +401,7 @@ def write_markdown(res, a):
         L.append("**Partial: the run was still going (or was cut short) when this was written.**")
         L.append("")
     L.append(f"Generated by `benches/suite/run.sh` ({'quick' if a.quick else 'full'} run) on {res['started_utc']}, "
-             f"{res['seconds'] / 60:.1f} min, at `{m.get('git', '?')}`. Every number is the median of "
+             f"{res['seconds'] / 60:.1f} min, at `{m.get('git', '?')[:60]}`. Every number is the median of "
              f"{a.repeat} runs in this one run; fruitcloud and its peers ran one after the other on the same inputs. "
              "Ratios are peer median ÷ fruitcloud median (>1: fruitcloud faster). Peak memory is the peak resident "
              "set of the measuring process in MB; `(+N)` is its growth over the process with its libraries and "
@@ -491,6 +538,18 @@ def write_markdown(res, a):
                      f"{(c.get('result') or {}).get('detections')} / {(n.get('result') or {}).get('detections')} | "
                      f"{fmt_mb(c)} | {fmt_mb(n)} |")
         L.append("")
+    if res.get("errors"):
+        L.append("## Stages that failed in this run")
+        L.append("")
+        for k, v in res["errors"].items():
+            L.append(f"- `{k}`: {v.strip().splitlines()[-1][:300] if v.strip() else '?'}")
+        L.append("")
+    if not res.get("complete"):
+        L.append("## Not measured in this run")
+        L.append("")
+        L.append(f"The run measured the first {res.get('sizes_done', '?')} size(s) of each stage (breadth first) before "
+                 "it was stopped; `benches/suite/run.sh` resumes from its cells in the work directory.")
+        L.append("")
     L.append("## Reproduce")
     L.append("")
     L.append("```sh")
@@ -516,8 +575,18 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--project-runner", action="store_true", help="also time crates/project's bench runner")
     ap.add_argument("--stages", default="decode,sor,dbscan,pipeline,project")
+    ap.add_argument("--render", metavar="RESULTS.json",
+                    help="only rewrite --out from the results.json of an earlier run")
     a = ap.parse_args()
     a.stages = a.stages.split(",")
+    if a.render:
+        with open(a.render) as f:
+            res = json.load(f)
+        a.work = os.path.dirname(os.path.abspath(a.render))
+        a.quick = res.get("quick", a.quick)
+        a.repeat = res.get("repeat", a.repeat)
+        write_markdown(res, a)
+        return
     if a.quick:
         a.decode_trees = [1, 2]
         a.cloud_sizes = [25_000, 50_000, 100_000, 200_000]
