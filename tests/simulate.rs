@@ -193,3 +193,211 @@ fn pcap_decodes_with_velodyne_decoder_to_the_simulated_points() {
         .sum();
     assert_eq!(f[3], isum, "sum of intensities");
 }
+
+/// A small photo set: 1 tree, 2 pitches, a position every 0.5 m, 320×213.
+const CAM_CONFIG: &str = "[simulate]\nseed = 5\n[simulate.cameras]\nspacing_m = 0.5\n\
+pitches_deg = [-5.0, 20.0]\n[simulate.scene.canopy]\nleaves_per_tree = 6000\n";
+
+fn simulate_cameras(dir: &Path, extra: &[&str]) -> serde_json::Value {
+    let cfg = dir.join("sim.toml");
+    std::fs::write(&cfg, CAM_CONFIG).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fruitcloud"))
+        .args([
+            "simulate",
+            "--trees",
+            "1",
+            "--cameras",
+            "--resolution",
+            "320x213",
+            "--json",
+            "--config",
+        ])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(extra)
+        .output()
+        .expect("run fruitcloud");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+const PYCOLMAP_PROJECT: &str = r#"
+import sys, json, numpy as np, pycolmap
+rec = pycolmap.Reconstruction(sys.argv[1])
+pts = np.array(json.loads(open(sys.argv[2]).read()), dtype=np.float64)
+out = {}
+for iid in sorted(rec.images):
+    img = rec.images[iid]
+    cam = rec.cameras[img.camera_id]
+    pc = img.cam_from_world() * pts
+    px = [cam.img_from_cam(p) for p in pc]
+    out[img.name] = {"w": cam.width, "h": cam.height, "model": cam.model.name,
+                     "px": [None if p is None else [float(p[0]), float(p[1])] for p in px]}
+print(json.dumps({"images": out, "points": len(rec.points3D)}))
+"#;
+
+/// The photo path: contract files, identical bytes per seed, masks and sidecars readable by the
+/// project crate; the COLMAP model (text and binary) read by pycolmap projects the true fruit
+/// centres onto the fruit in the truth masks; the Metashape and Bundler files read back by the
+/// project readers give the same projections.
+#[test]
+fn cameras_write_a_photo_set_that_pycolmap_and_our_readers_agree_on() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = simulate_cameras(a.path(), &[]);
+    let sb = simulate_cameras(b.path(), &[]);
+    let fa = files(&sa);
+    assert_eq!(fa, files(&sb));
+    assert!(
+        sa["passes"].as_array().unwrap().is_empty(),
+        "--cameras alone: no LiDAR pass"
+    );
+    for want in [
+        "photos/E_0001_p1.png",
+        "masks/E_0001_p1.png",
+        "masks/E_0001_p1.json",
+        "truth/masks/W_0001_p2.png",
+        "cameras/colmap/cameras.txt",
+        "cameras/colmap/images.txt",
+        "cameras/colmap/points3D.txt",
+        "cameras/colmap_bin/cameras.bin",
+        "cameras/colmap_bin/images.bin",
+        "cameras/colmap_bin/points3D.bin",
+        "cameras/metashape.xml",
+        "cameras/bundler.out",
+        "cameras/bundler_list.txt",
+        "sfm/cloud.ply",
+        "truth/visibility.csv",
+        "truth/visibility_photos.csv",
+        "gt/field_counts.csv",
+        "gt/annotations/Tree01/fruit_0001.txt",
+    ] {
+        assert!(fa.iter().any(|f| f == want), "{want} missing");
+    }
+    for f in &fa {
+        let x = std::fs::read(a.path().join("out").join(f)).unwrap();
+        let y = std::fs::read(b.path().join("out").join(f)).unwrap();
+        assert!(x == y, "{f} differs between two runs with the same seed");
+    }
+    let out = a.path().join("out");
+    let photos = sa["photos"]["photos"].as_u64().unwrap() as usize;
+    assert!(photos >= 16, "{photos} photos");
+    // Masks: 16-bit PNG + sidecar scores for every instance.
+    let m = project::mask::read_png(&out.join("masks/E_0002_p1.png")).unwrap();
+    assert_eq!((m.width, m.height), (320, 213));
+    for l in 1..=m.max_label() {
+        assert!(m.scores.contains_key(&l), "instance {l} has a score");
+    }
+    let raw = std::fs::read(out.join("truth/masks/E_0002_p1.png")).unwrap();
+    assert_eq!(raw[24], 16, "truth masks are 16-bit PNG");
+    let truth =
+        |stem: &str| project::mask::read_png(&out.join(format!("truth/masks/{stem}.png"))).unwrap();
+    // Fruit centres (UTM) from the GRAP annotations.
+    let gt = pointcloud::gt::read_annotations(&out.join("gt/annotations/Tree01")).unwrap();
+    let mut ids = Vec::new();
+    let mut centres = Vec::new();
+    for g in &gt {
+        ids.push(g.name.trim_start_matches("fruit_").parse::<u16>().unwrap());
+        centres.push(g.center);
+    }
+    // Nearly unoccluded (photo, fruit) pairs from truth/visibility_photos.csv.
+    let vis = std::fs::read_to_string(out.join("truth/visibility_photos.csv")).unwrap();
+    let mut clear: Vec<(String, u16)> = Vec::new();
+    for l in vis.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let (fp, share): (u32, f64) = (f[4].parse().unwrap(), f[5].parse().unwrap());
+        if share >= 0.95 && fp >= 12 {
+            clear.push((f[0].to_string(), f[1].parse().unwrap()));
+        }
+    }
+    assert!(clear.len() >= 20, "{} clear views", clear.len());
+    let cams = |p: &str| project::camera::read(&out.join(p), None, &|_| Some((320, 213))).unwrap();
+    let meta = cams("cameras/metashape.xml");
+    let bundler = cams("cameras/bundler.out");
+    let ours = cams("cameras/colmap");
+    assert_eq!(ours.cameras.len(), photos);
+    assert_eq!(meta.cameras.len(), photos);
+    assert_eq!(bundler.cameras.len(), photos);
+    let find = |set: &project::camera::CameraSet, name: &str| {
+        set.cameras
+            .iter()
+            .find(|c| c.image_name == name || c.stem() == project::camera::image_stem(name))
+            .cloned()
+            .unwrap()
+    };
+    let Some(py) = support::peer_python(&["pycolmap", "numpy"]) else {
+        return;
+    };
+    let pts = a.path().join("centres.json");
+    std::fs::write(&pts, serde_json::to_string(&centres).unwrap()).unwrap();
+    for model in ["cameras/colmap", "cameras/colmap_bin"] {
+        let got = support::run_python(
+            &py,
+            PYCOLMAP_PROJECT,
+            &[out.join(model).to_str().unwrap(), pts.to_str().unwrap()],
+        );
+        let v: serde_json::Value = serde_json::from_str(&got).unwrap();
+        let images = v["images"].as_object().unwrap();
+        assert_eq!(images.len(), photos);
+        assert!(v["points"].as_u64().unwrap() > 100, "sparse points");
+        let mut checked = 0;
+        for (stem, id) in &clear {
+            let name = format!("{stem}.png");
+            let e = &images[&name];
+            assert_eq!((e["w"].as_u64(), e["h"].as_u64()), (Some(320), Some(213)));
+            assert_eq!(e["model"], "SIMPLE_RADIAL");
+            let k = ids.iter().position(|x| x == id).unwrap();
+            let px = &e["px"][k];
+            let uv = [px[0].as_f64().unwrap(), px[1].as_f64().unwrap()];
+            // Label at the projected centre = that fruit.
+            let tm = truth(stem);
+            assert_eq!(
+                tm.get(uv[0] as u32, uv[1] as u32),
+                *id,
+                "{model} {name}: centre of fruit {id} at {uv:?}"
+            );
+            // Metashape and Bundler read back by the project readers project alike.
+            for (what, set) in [
+                ("colmap", &ours),
+                ("metashape", &meta),
+                ("bundler", &bundler),
+            ] {
+                let c = find(set, &name);
+                let q = c.project(centres[k]).unwrap();
+                let err = ((q[0] - uv[0]).powi(2) + (q[1] - uv[1]).powi(2)).sqrt();
+                assert!(err < 1e-6, "{what} {name}: {q:?} vs pycolmap {uv:?}");
+            }
+            checked += 1;
+        }
+        assert!(checked >= 20);
+    }
+    // The SfM-like cloud: x y z rgb label, fruit points on the fruit surfaces.
+    let cloud = pointcloud::io::read(&out.join("sfm/cloud.ply"), None).unwrap();
+    assert!(cloud.rgb.is_some() && cloud.label.is_some());
+    let labels = cloud.label.as_ref().unwrap();
+    let mut on = 0usize;
+    let mut fruit_pts = 0usize;
+    for (i, &l) in labels.iter().enumerate() {
+        if l >= 1 {
+            fruit_pts += 1;
+            let k = ids.iter().position(|x| i32::from(*x) == l).unwrap();
+            let p = cloud.position(i);
+            let c = centres[k];
+            let r = gt[k].bbox_max[0] - c[0];
+            let d = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt();
+            if (d - r).abs() < 0.008 {
+                on += 1;
+            }
+        }
+    }
+    assert!(fruit_pts > 1000, "{fruit_pts} fruit points");
+    assert!(
+        on as f64 > 0.99 * fruit_pts as f64,
+        "{on} of {fruit_pts} on the surface"
+    );
+}

@@ -139,6 +139,50 @@ impl Bvh {
             }
         }
     }
+
+    /// True when anything lies on the ray with `t` in `(t_min, t_max)` (any hit, for shadow
+    /// rays): stops at the first intersection found.
+    pub fn occluded(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
+        self.first_hit(ray, t_min, t_max, &|_| true).is_some()
+    }
+
+    /// The index of some primitive hit by the ray with `t` in `(t_min, t_max)` for which
+    /// `accept` holds (not necessarily the nearest).
+    pub fn first_hit(
+        &self,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        accept: &dyn Fn(&Prim) -> bool,
+    ) -> Option<u32> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let inv = V3::new(1.0 / ray.d.x, 1.0 / ray.d.y, 1.0 / ray.d.z);
+        let mut stack = [0u32; 64];
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            let at = stack[sp];
+            let nd = &self.nodes[at as usize];
+            if slab(nd, ray, inv, t_min, t_max).is_none() {
+                continue;
+            }
+            if nd.count > 0 {
+                let s = nd.index as usize;
+                for (k, p) in self.prims[s..s + nd.count as usize].iter().enumerate() {
+                    if p.shape.intersect(ray, t_min, t_max).is_some() && accept(p) {
+                        return Some((s + k) as u32);
+                    }
+                }
+            } else {
+                stack[sp] = nd.index;
+                stack[sp + 1] = at + 1;
+                sp += 2;
+            }
+        }
+        None
+    }
 }
 
 #[inline]

@@ -18,6 +18,16 @@ pub struct SimConfig {
     pub mtls: MtlsConfig,
     /// The RTK-GNSS receiver.
     pub gnss: GnssConfig,
+    /// The photo set (Fuji-SfM-like, `--cameras`).
+    pub cameras: CameraConfig,
+    /// Colours and lighting of every RGB render (photos and RGB-D colour).
+    pub render: RenderConfig,
+    /// Errors of the simulated instance segmenter (`masks/`).
+    pub segmenter: SegmenterConfig,
+    /// The dense structure-from-motion-like cloud (`sfm/cloud.ply`).
+    pub sfm: SfmConfig,
+    /// The Kinect v2-like RGB-D sensor (`--rgbd`).
+    pub rgbd: RgbdConfig,
 }
 
 impl Default for SimConfig {
@@ -28,6 +38,11 @@ impl Default for SimConfig {
             reflectance: ReflectanceConfig::default(),
             mtls: MtlsConfig::default(),
             gnss: GnssConfig::default(),
+            cameras: CameraConfig::default(),
+            render: RenderConfig::default(),
+            segmenter: SegmenterConfig::default(),
+            sfm: SfmConfig::default(),
+            rgbd: RgbdConfig::default(),
         }
     }
 }
@@ -371,6 +386,262 @@ impl Default for GnssConfig {
             vertical_noise_m: 0.015,
             margin_s: 2.0,
             local_utc_offset_h: 2.0,
+        }
+    }
+}
+
+/// The photo set, like Fuji-SfM (P3, P7): a Canon EOS 60D (APS-C, 22.3 × 14.9 mm, 5184 × 3456)
+/// with an 18 mm lens, hand-held 3 m from the row centre, a position every 0.22 m along each
+/// side, at each position a vertical sweep of pitches (582 photos for the 11-tree row).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraConfig {
+    /// Image width [pixels] (the focal length in pixels scales with it; 5184 = full size).
+    pub width: u32,
+    /// Image height [pixels] (3456 full size).
+    pub height: u32,
+    /// Sensor width [mm] (Canon EOS 60D, APS-C: 22.3).
+    pub sensor_width_mm: f64,
+    /// Focal length [mm].
+    pub focal_mm: f64,
+    /// Radial distortion `k1, k2` of the normalised radius (COLMAP `RADIAL`; `SIMPLE_RADIAL` when
+    /// `k2 = 0`, `SIMPLE_PINHOLE` when both are 0).
+    pub radial_k: [f64; 2],
+    /// Distance of the camera positions from the row centre line [m].
+    pub distance_from_row_m: f64,
+    /// Spacing of the positions along the row [m].
+    pub spacing_m: f64,
+    /// Camera height above the ground [m].
+    pub height_m: f64,
+    /// Pitches of the vertical sweep at each position [deg, up positive].
+    pub pitches_deg: Vec<f64>,
+    /// Positions extend this far beyond the row's ends [m].
+    pub run_in_m: f64,
+    /// Sides photographed: any of `"E"`, `"W"`.
+    pub sides: Vec<String>,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        CameraConfig {
+            width: 640,
+            height: 427,
+            sensor_width_mm: 22.3,
+            focal_mm: 18.0,
+            radial_k: [-0.05, 0.0],
+            distance_from_row_m: 3.0,
+            spacing_m: 0.22,
+            height_m: 1.6,
+            pitches_deg: vec![-20.0, -10.0, 0.0, 10.0, 20.0, 30.0],
+            run_in_m: 0.0,
+            sides: vec!["E".into(), "W".into()],
+        }
+    }
+}
+
+/// Colours (8-bit sRGB albedos) and lighting of the RGB renders: Lambert shading under a sun with
+/// cast shadows plus sky ambient, a Phong highlight on the waxy apple skin, sensor noise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RenderConfig {
+    /// Fuji ground colour (yellow-green).
+    pub apple_ground_rgb: [f64; 3],
+    /// Fuji blush colour (red).
+    pub apple_blush_rgb: [f64; 3],
+    /// Share of the skin blushed, uniform per fruit in `[min, max]`.
+    pub apple_blush: [f64; 2],
+    /// Leaf colour.
+    pub leaf_rgb: [f64; 3],
+    /// Relative spread of a leaf's brightness (uniform ±).
+    pub leaf_spread: f64,
+    /// Bark colour.
+    pub wood_rgb: [f64; 3],
+    /// Ground (grass and soil) colour.
+    pub ground_rgb: [f64; 3],
+    /// Sky colour at the horizon and at the zenith.
+    pub sky_rgb: [[f64; 3]; 2],
+    /// Sun azimuth (clockwise from north) and elevation [deg].
+    pub sun_az_el_deg: [f64; 2],
+    /// Ambient (sky) share of the lighting.
+    pub ambient: f64,
+    /// Direct (sun) share of the lighting.
+    pub direct: f64,
+    /// Light let through by a leaf casting a shadow (0 = opaque).
+    pub leaf_transmission: f64,
+    /// Cast shadows (one shadow ray per lit pixel).
+    pub shadows: bool,
+    /// Apple highlight strength and Phong exponent.
+    pub apple_specular: [f64; 2],
+    /// Sensor noise, standard deviation per channel [8-bit levels].
+    pub noise_sd: f64,
+}
+
+impl Default for RenderConfig {
+    fn default() -> Self {
+        RenderConfig {
+            apple_ground_rgb: [196.0, 180.0, 84.0],
+            apple_blush_rgb: [172.0, 38.0, 36.0],
+            apple_blush: [0.45, 0.9],
+            leaf_rgb: [58.0, 104.0, 40.0],
+            leaf_spread: 0.2,
+            wood_rgb: [98.0, 82.0, 68.0],
+            ground_rgb: [104.0, 112.0, 66.0],
+            sky_rgb: [[200.0, 214.0, 228.0], [120.0, 160.0, 215.0]],
+            sun_az_el_deg: [135.0, 50.0],
+            ambient: 0.4,
+            direct: 0.75,
+            leaf_transmission: 0.15,
+            shadows: true,
+            apple_specular: [0.25, 40.0],
+            noise_sd: 2.0,
+        }
+    }
+}
+
+/// Errors of the simulated instance segmenter (a Mask R-CNN stand-in, P7 §2): what `masks/`
+/// holds, while `truth/masks/` is error-free. Sizes are relative to an instance's equivalent
+/// radius `r = √(area/π)`, so the errors look the same at every resolution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SegmenterConfig {
+    /// Probability of missing a fully visible fruit.
+    pub miss_rate: f64,
+    /// Extra miss probability per unit of occluded share (`p = miss_rate + this·(1 − share)`).
+    pub miss_occluded: f64,
+    /// Fruits with a smaller visible share are always missed.
+    pub min_visible_share: f64,
+    /// Fruits with fewer visible pixels are always missed.
+    pub min_pixels: u32,
+    /// Probability that two touching detected fruits come out as one instance.
+    pub merge_rate: f64,
+    /// False blobs on foliage per photo (Poisson mean).
+    pub false_blobs_per_photo: f64,
+    /// Radius of a false blob relative to an apple's image radius at that depth, uniform.
+    pub false_blob_radius: [f64; 2],
+    /// Standard deviation of an instance's erosion (< 0) / dilation (> 0), relative to `r`.
+    pub border_sd: f64,
+    /// Probability that a pixel on an instance's border flips (in or out).
+    pub border_flip: f64,
+    /// Score of a fully visible detection, before noise.
+    pub score_max: f64,
+    /// Score lost per unit of occluded share.
+    pub score_occluded: f64,
+    /// Standard deviation of the (one-sided) score noise.
+    pub score_sd: f64,
+    /// Score of false blobs, uniform in `[min, max]`.
+    pub false_blob_score: [f64; 2],
+}
+
+impl Default for SegmenterConfig {
+    fn default() -> Self {
+        SegmenterConfig {
+            miss_rate: 0.04,
+            miss_occluded: 0.3,
+            min_visible_share: 0.05,
+            min_pixels: 4,
+            merge_rate: 0.3,
+            false_blobs_per_photo: 1.0,
+            false_blob_radius: [0.5, 1.0],
+            border_sd: 0.08,
+            border_flip: 0.15,
+            score_max: 0.995,
+            score_occluded: 0.3,
+            score_sd: 0.02,
+            false_blob_score: [0.5, 0.97],
+        }
+    }
+}
+
+/// The dense SfM-like cloud: the surfaces the photos see, on a voxel grid, kept where at least
+/// `min_views` photos sample the voxel (a point needs ≥ 2 views to be triangulated), with the
+/// mean colour of its samples and Gaussian position noise.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SfmConfig {
+    /// Voxel (point spacing) [m] (3.5 mm gives ~900 points per visible apple, the mean of the
+    /// P7 reference model's point counts).
+    pub spacing_m: f64,
+    /// Photos that must sample a voxel.
+    pub min_views: u32,
+    /// Position noise per axis [m].
+    pub noise_m: f64,
+    /// Pixel stride of the samples taken from each photo (0 = automatic: one sample per
+    /// `spacing_m` at the row centre).
+    pub pixel_stride: u32,
+    /// Also write `sfm/cloud.txt`, the Fuji-SfM text format (`x y z R G B` rows).
+    pub write_txt: bool,
+}
+
+impl Default for SfmConfig {
+    fn default() -> Self {
+        SfmConfig {
+            spacing_m: 0.0035,
+            min_views: 2,
+            noise_m: 0.002,
+            pixel_stride: 0,
+            write_txt: true,
+        }
+    }
+}
+
+/// A Kinect v2-like RGB-D sensor (KFuji, P2/P6): a ToF depth + IR camera (512 × 424, 70.6° ×
+/// 60°) and a colour camera (1920 × 1080, 84.1° × 53.8°) 52 mm beside it, on a platform along
+/// both sides of the row. IR intensity `E = gain · ρ · cos θ / R²` (ρ the object's intrinsic
+/// reflectance, θ the incidence angle, R the range from the sensor) [raw 16-bit counts].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RgbdConfig {
+    /// Depth/IR image size [pixels].
+    pub depth_size: [u32; 2],
+    /// Depth camera `fx, fy, cx, cy` [pixels] (COLMAP `PINHOLE`).
+    pub depth_intrinsics: [f64; 4],
+    /// Colour image size [pixels].
+    pub color_size: [u32; 2],
+    /// Colour camera `fx, fy, cx, cy` [pixels].
+    pub color_intrinsics: [f64; 4],
+    /// Colour camera centre in the depth camera frame (x right, y down, z forward) [m].
+    pub color_offset_m: [f64; 3],
+    /// Distance of the sensor from the row centre line [m].
+    pub distance_from_row_m: f64,
+    /// Sensor heights [m]; one capture per height at each position.
+    pub heights_m: Vec<f64>,
+    /// Spacing of the capture positions along the row [m].
+    pub spacing_m: f64,
+    /// Sides captured: any of `"E"`, `"W"`.
+    pub sides: Vec<String>,
+    /// Valid depth range `[min, max]` [m]; outside it the depth is 0 (invalid).
+    pub range_m: [f64; 2],
+    /// Depth noise `a + b·z²` [m, m⁻¹].
+    pub depth_noise: [f64; 2],
+    /// IR gain: counts for ρ = 1 [fraction], cos θ = 1, R = 1 m.
+    pub ir_gain: f64,
+    /// IR noise standard deviation [counts].
+    pub ir_noise_sd: f64,
+    /// Pixels with a lower IR intensity get no depth (too little signal) [counts].
+    pub min_ir: f64,
+    /// A ground-truth box is written for fruit with at least this share visible in the colour
+    /// image.
+    pub box_min_visible_share: f64,
+}
+
+impl Default for RgbdConfig {
+    fn default() -> Self {
+        RgbdConfig {
+            depth_size: [512, 424],
+            depth_intrinsics: [365.0, 365.0, 256.0, 212.0],
+            color_size: [1920, 1080],
+            color_intrinsics: [1064.0, 1064.0, 960.0, 540.0],
+            color_offset_m: [-0.052, 0.0, 0.0],
+            distance_from_row_m: 1.8,
+            heights_m: vec![1.2, 2.2],
+            spacing_m: 0.5,
+            sides: vec!["E".into(), "W".into()],
+            range_m: [0.5, 4.5],
+            depth_noise: [0.0015, 0.0015],
+            ir_gain: 30_000.0,
+            ir_noise_sd: 40.0,
+            min_ir: 60.0,
+            box_min_visible_share: 0.1,
         }
     }
 }

@@ -33,6 +33,12 @@ pub enum Error {
     /// The packet encoder or a container writer failed.
     #[error(transparent)]
     Velodyne(#[from] pcap_velodyne::Error),
+    /// A camera file writer (COLMAP, Metashape, Bundler) or a camera model failed.
+    #[error(transparent)]
+    Project(#[from] project::Error),
+    /// Encoding an image failed.
+    #[error("{0}: encoding the image failed: {1}")]
+    Image(String, String),
 }
 
 impl Error {

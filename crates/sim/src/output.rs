@@ -43,6 +43,10 @@ pub struct RunOptions {
     pub mcap: bool,
     /// Write `truth/<pass>_points.ply`.
     pub truth_cloud: bool,
+    /// Render the photo set (photos, masks, cameras, SfM-like cloud).
+    pub cameras: bool,
+    /// Simulate the RGB-D sensor.
+    pub rgbd: bool,
 }
 
 impl Default for RunOptions {
@@ -55,6 +59,8 @@ impl Default for RunOptions {
             pcap: true,
             mcap: true,
             truth_cloud: true,
+            cameras: false,
+            rgbd: false,
         }
     }
 }
@@ -114,22 +120,29 @@ pub struct Summary {
     pub files: Vec<FileEntry>,
     /// Outputs not written, with the reason.
     pub skipped: Vec<String>,
+    /// The photo set, with `--cameras`.
+    pub photos: Option<crate::photos::PhotoSummary>,
+    /// The RGB-D captures, with `--rgbd`.
+    pub rgbd: Option<crate::rgbd::RgbdSummary>,
 }
 
-struct Files<'a> {
+/// The output directory and the list of files written to it.
+pub struct Files<'a> {
     root: &'a Path,
     list: Vec<FileEntry>,
 }
 
 impl Files<'_> {
-    fn path(&self, rel: &str) -> Result<PathBuf> {
+    /// The absolute path of `rel`, its directory created.
+    pub fn path(&self, rel: &str) -> Result<PathBuf> {
         let p = self.root.join(rel);
         if let Some(dir) = p.parent() {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
         }
         Ok(p)
     }
-    fn done(&mut self, rel: &str) {
+    /// Records `rel` as written.
+    pub fn done(&mut self, rel: &str) {
         let bytes = std::fs::metadata(self.root.join(rel)).map_or(0, |m| m.len());
         self.list.push(FileEntry {
             path: rel.to_string(),
@@ -283,8 +296,23 @@ pub fn simulate(
     out_dir: &Path,
     progress: &dyn Fn(&str, u64, u64),
 ) -> Result<Summary> {
-    if opts.passes.is_empty() {
-        return Err(Error::Config("no pass to simulate".into()));
+    if opts.passes.is_empty() && !opts.cameras && !opts.rgbd {
+        return Err(Error::Config(
+            "nothing to simulate: no LiDAR pass, no cameras, no RGB-D".into(),
+        ));
+    }
+    let n_fruit: u32 = cfg
+        .scene
+        .fruit
+        .counts
+        .iter()
+        .cycle()
+        .take(cfg.scene.trees)
+        .sum();
+    if (opts.cameras || opts.rgbd) && n_fruit > u32::from(u16::MAX) {
+        return Err(Error::Config(format!(
+            "{n_fruit} fruits: 16-bit instance masks hold at most 65535"
+        )));
     }
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let scene = Scene::generate(cfg);
@@ -451,25 +479,78 @@ pub fn simulate(
             theta_phi_deg: [plan.theta_deg, plan.phi_deg],
         });
     }
-    // Visibility table.
+    let (photo_views, stems, photo_summary) = if opts.cameras {
+        let (v, s, p) = crate::photos::write_photo_set(&scene, &mut files, progress)?;
+        (v, s, Some(p))
+    } else {
+        (Vec::new(), Vec::new(), None)
+    };
+    let rgbd_summary = if opts.rgbd {
+        Some(crate::rgbd::write_captures(&scene, &mut files, progress)?)
+    } else {
+        None
+    };
+    // Visibility table: LiDAR returns per pass, then the visible share per photo.
+    let mut shares: BTreeMap<u32, Vec<(usize, f64)>> = BTreeMap::new();
+    for v in &photo_views {
+        shares
+            .entry(v.fruit)
+            .or_default()
+            .push((v.photo as usize, v.share()));
+    }
     let rel = "truth/visibility.csv";
     atomic::write_with(files.path(rel)?, |w| {
         write!(w, "fruit,tree")?;
         for p in &plans {
             write!(w, ",{}", p.spec.name())?;
         }
+        for s in &stems {
+            write!(w, ",{s}")?;
+        }
         writeln!(w)?;
+        let mut row = vec![0.0; stems.len()];
         for f in &scene.fruits {
             write!(w, "{},{}", f.id, scene.trees[usize::from(f.tree)].name)?;
             let v = visibility.get(&f.id);
             for pi in 0..plans.len() {
                 write!(w, ",{}", v.map_or(0, |v| v[pi]))?;
             }
+            row.iter_mut().for_each(|x| *x = 0.0);
+            for &(k, sh) in shares.get(&f.id).map_or(&[][..], |v| v.as_slice()) {
+                row[k] = sh;
+            }
+            for x in &row {
+                if *x == 0.0 {
+                    write!(w, ",0")?;
+                } else {
+                    write!(w, ",{x:.4}")?;
+                }
+            }
             writeln!(w)?;
         }
         Ok(())
     })?;
     files.done(rel);
+    if opts.cameras {
+        let rel = "truth/visibility_photos.csv";
+        atomic::write_with(files.path(rel)?, |w| {
+            writeln!(w, "photo,fruit,tree,visible_px,footprint_px,share")?;
+            for v in &photo_views {
+                let tree = &scene.trees[usize::from(scene.fruits[v.fruit as usize - 1].tree)].name;
+                writeln!(
+                    w,
+                    "{},{},{tree},{},{},{:.4}",
+                    stems[v.photo as usize],
+                    v.fruit,
+                    v.visible_px,
+                    v.footprint_px,
+                    v.share()
+                )?;
+            }
+            Ok(())
+        })?;
+        files.done(rel);
+    }
     let seen_any = visibility.len();
     let seen_all = visibility
         .values()
@@ -521,6 +602,8 @@ pub fn simulate(
         fruits_seen_all: seen_all,
         files: files.list,
         skipped,
+        photos: photo_summary,
+        rgbd: rgbd_summary,
     })
 }
 

@@ -20,8 +20,16 @@ pub enum Stream {
     Packet = 4,
     /// GNSS noise, per pass.
     Gnss = 5,
-    /// Cameras and masks.
+    /// Cameras and photo renders, per (photo, row).
     Camera = 6,
+    /// Segmenter errors, per photo.
+    Segmenter = 7,
+    /// Noise of the SfM-like cloud.
+    Sfm = 8,
+    /// RGB-D captures, per (capture, row).
+    Rgbd = 9,
+    /// Object colours.
+    Colour = 10,
 }
 
 fn splitmix(mut z: u64) -> u64 {

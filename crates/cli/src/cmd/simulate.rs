@@ -3,7 +3,7 @@
 //! override `sim::SimConfig` (section `[simulate]`), `sim::output::simulate` does the work.
 
 use crate::common::{Common, progress};
-use anyhow::{Result, bail};
+use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use sim::SimConfig;
 use sim::mtls::PassSpec;
@@ -19,11 +19,20 @@ Examples:
   fruitcloud simulate --out sim/                          # 11 trees, H1 East and West
   fruitcloud simulate --trees 3 --seed 7 --passes h1-e,h1-w,h2-e,h2-w,h1-e-af,h1-w-af --out sim/
   fruitcloud simulate --config sim.toml --out sim/ --json # [simulate] section: every parameter
+  fruitcloud simulate --trees 2 --cameras --out photos/   # photo set only (no LiDAR pass)
+  fruitcloud simulate --trees 2 --cameras --resolution 5184x3456 --passes h1-e,h1-w --out sim/
+  fruitcloud simulate --trees 1 --rgbd --out kinect/      # Kinect v2-like captures
 
 Writes lidar/<pass>.pcap and .mcap (VLP-16 packets, PPS-locked clock, $GPRMC position packets),
 gnss/<pass>.txt (GRAP TXT, 20 Hz) and .nmea, gt/annotations/TreeNN/*.txt, gt/field_counts.csv,
 truth/<pass>_points.ply (true UTM positions, label, reflectance), truth/trajectory_<pass>.csv,
-truth/visibility.csv and scene.json. World frame: UTM zone 31N.")]
+truth/visibility.csv and scene.json. With --cameras: photos/STEM.png, masks/STEM.png (16-bit
+instances with segmenter errors) + masks/STEM.json (scores), truth/masks/STEM.png (error-free
+fruit ids), cameras/colmap/*.txt, cameras/colmap_bin/*.bin, cameras/metashape.xml,
+cameras/bundler.out + bundler_list.txt, sfm/cloud.ply (+ cloud.txt), truth/visibility_photos.csv.
+With --rgbd: rgbd/color, depth (16-bit mm), ir, cloud, boxes, cameras (see the sim crate docs).
+World frame: UTM zone 31N. Without --passes, LiDAR passes h1-e,h1-w are simulated unless
+--cameras or --rgbd is given.")]
 pub struct Args {
     /// Number of trees (default 11; fruit counts cycle through the field counts).
     #[arg(long, value_name = "N")]
@@ -31,18 +40,28 @@ pub struct Args {
     /// Master seed (same seed → identical bytes).
     #[arg(long, value_name = "S")]
     seed: Option<u64>,
-    /// Passes, comma-separated: h1-e, h1-w, h2-e, h2-w, each optionally with -af (forced air).
-    #[arg(long, value_name = "LIST", default_value = "h1-e,h1-w")]
-    passes: String,
-    /// Also render a Fuji-SfM-like photo set (not available in this build).
+    /// Passes, comma-separated: h1-e, h1-w, h2-e, h2-w, each optionally with -af (forced air)
+    /// [default: h1-e,h1-w, or none with --cameras / --rgbd].
+    #[arg(long, value_name = "LIST")]
+    passes: Option<String>,
+    /// Also render a Fuji-SfM-like photo set: photos, masks, camera files, SfM-like cloud.
     #[arg(long)]
     cameras: bool,
-    /// Also simulate a Kinect v2-like RGB-D sensor (not available in this build).
+    /// Also simulate a Kinect v2-like RGB-D sensor.
     #[arg(long)]
     rgbd: bool,
-    /// Camera resolution WxH (with --cameras).
+    /// Photo resolution WxH (default: the [simulate.cameras] width × height; 5184x3456 = full).
     #[arg(long, value_name = "WxH")]
     resolution: Option<String>,
+    /// Segmenter: probability of missing a fully visible fruit.
+    #[arg(long, value_name = "P")]
+    miss_rate: Option<f64>,
+    /// Segmenter: probability that touching fruits come out as one instance.
+    #[arg(long, value_name = "P")]
+    merge_rate: Option<f64>,
+    /// Segmenter: false blobs on foliage per photo (Poisson mean).
+    #[arg(long, value_name = "N")]
+    false_blobs: Option<f64>,
     /// Output directory (created).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -61,15 +80,29 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(s) = args.seed {
         cfg.seed = s;
     }
-    if args.cameras || args.rgbd || args.resolution.is_some() {
-        bail!(
-            "--cameras, --rgbd and --resolution are not available in this build yet (issue 4): \
-             only the MTLS (LiDAR + GNSS) part of the simulator is implemented"
-        );
+    if let Some(r) = &args.resolution {
+        let (w, h) = parse_resolution(r)?;
+        cfg.cameras.width = w;
+        cfg.cameras.height = h;
     }
-    let passes = PassSpec::parse_list(&args.passes)?;
+    if let Some(p) = args.miss_rate {
+        cfg.segmenter.miss_rate = p;
+    }
+    if let Some(p) = args.merge_rate {
+        cfg.segmenter.merge_rate = p;
+    }
+    if let Some(n) = args.false_blobs {
+        cfg.segmenter.false_blobs_per_photo = n;
+    }
+    let passes = match &args.passes {
+        Some(list) => PassSpec::parse_list(list)?,
+        None if args.cameras || args.rgbd => Vec::new(),
+        None => PassSpec::parse_list("h1-e,h1-w")?,
+    };
     let opts = RunOptions {
         passes,
+        cameras: args.cameras,
+        rgbd: args.rgbd,
         ..RunOptions::default()
     };
     let bar: Mutex<Option<(String, ProgressBar)>> = Mutex::new(None);
@@ -90,6 +123,34 @@ pub fn run(args: Args) -> Result<()> {
         pb.finish();
     }
     let secs = t0.elapsed().as_secs_f64();
+    if let Some(p) = &summary.photos {
+        crate::say!(
+            "photos: {} at {}x{} ({} {:?}), fruit visible in ≥ 2 photos: {}, masks: {} fruit + {} \
+             merged + {} false blobs, {} missed views; SfM cloud {} points ({} on fruit); \
+             {:.1} s",
+            p.photos,
+            p.resolution[0],
+            p.resolution[1],
+            p.camera_model,
+            p.camera_params,
+            p.fruits_visible_2,
+            p.detections_fruit,
+            p.detections_merged,
+            p.detections_false_blob,
+            p.missed_views,
+            p.sfm_points,
+            p.sfm_fruit_points,
+            p.render_s
+        );
+    }
+    if let Some(r) = &summary.rgbd {
+        crate::say!(
+            "rgbd: {} captures, {} cloud points, {} boxes",
+            r.captures,
+            r.points,
+            r.boxes
+        );
+    }
     for p in &summary.passes {
         crate::say!(
             "{}: {} packets, {} points ({} on {} fruits), {:.1} s of scan",
@@ -112,4 +173,24 @@ pub fn run(args: Args) -> Result<()> {
         args.out.display()
     );
     args.common.emit(&summary)
+}
+
+/// `WxH` → (W, H), both ≥ 1.
+fn parse_resolution(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--resolution {s:?}: expected WxH, e.g. 640x427"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("--resolution {s:?}: width must be a positive integer"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("--resolution {s:?}: height must be a positive integer"))?;
+    anyhow::ensure!(
+        w >= 1 && h >= 1,
+        "--resolution {s:?}: width and height must be ≥ 1"
+    );
+    Ok((w, h))
 }
