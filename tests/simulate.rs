@@ -316,7 +316,9 @@ fn cameras_write_a_photo_set_that_pycolmap_and_our_readers_agree_on() {
         }
     }
     assert!(clear.len() >= 20, "{} clear views", clear.len());
-    let cams = |p: &str| project::camera::read(&out.join(p), None, &|_| Some((320, 213))).unwrap();
+    let list = out.join("cameras/bundler_list.txt");
+    let cams =
+        |p: &str| project::camera::read(&out.join(p), Some(&list), &|_| Some((320, 213))).unwrap();
     let meta = cams("cameras/metashape.xml");
     let bundler = cams("cameras/bundler.out");
     let ours = cams("cameras/colmap");
@@ -370,7 +372,10 @@ fn cameras_write_a_photo_set_that_pycolmap_and_our_readers_agree_on() {
                 let c = find(set, &name);
                 let q = c.project(centres[k]).unwrap();
                 let err = ((q[0] - uv[0]).powi(2) + (q[1] - uv[1]).powi(2)).sqrt();
-                assert!(err < 1e-6, "{what} {name}: {q:?} vs pycolmap {uv:?}");
+                // Bundler's translation holds UTM-sized numbers in its own frame: 1e-6 px of
+                // round-off there; COLMAP and Metashape agree to 1e-6 px.
+                let tol = if what == "bundler" { 1e-4 } else { 1e-6 };
+                assert!(err < tol, "{what} {name}: {q:?} vs pycolmap {uv:?}");
             }
             checked += 1;
         }

@@ -43,6 +43,11 @@ pub struct RunOptions {
     pub mcap: bool,
     /// Write `truth/<pass>_points.ply`.
     pub truth_cloud: bool,
+}
+
+/// The image sensors to simulate besides the LiDAR passes (see [`simulate_with`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Sensors {
     /// Render the photo set (photos, masks, cameras, SfM-like cloud).
     pub cameras: bool,
     /// Simulate the RGB-D sensor.
@@ -59,8 +64,6 @@ impl Default for RunOptions {
             pcap: true,
             mcap: true,
             truth_cloud: true,
-            cameras: false,
-            rgbd: false,
         }
     }
 }
@@ -288,15 +291,29 @@ fn fix_of(scene: &Scene, e: &gnss::Epoch) -> NavSatFix {
     }
 }
 
-/// Runs the simulation of `cfg` and writes everything under `out_dir`.
-/// `progress(stage, done, total)` reports per pass.
+/// Runs the LiDAR passes of `cfg` and writes everything under `out_dir`
+/// (= [`simulate_with`] without image sensors).
 pub fn simulate(
     cfg: &SimConfig,
     opts: &RunOptions,
     out_dir: &Path,
     progress: &dyn Fn(&str, u64, u64),
 ) -> Result<Summary> {
-    if opts.passes.is_empty() && !opts.cameras && !opts.rgbd {
+    simulate_with(cfg, opts, Sensors::default(), out_dir, progress)
+}
+
+/// Runs the simulation of `cfg` — LiDAR passes, then the photo set and the RGB-D captures when
+/// asked — and writes everything under `out_dir`. `progress(stage, done, total)` reports per
+/// pass, then per photo (`"photos"`) and per capture (`"rgbd"`).
+pub fn simulate_with(
+    cfg: &SimConfig,
+    opts: &RunOptions,
+    sensors: Sensors,
+    out_dir: &Path,
+    progress: &dyn Fn(&str, u64, u64),
+) -> Result<Summary> {
+    let (cameras, rgbd) = (sensors.cameras, sensors.rgbd);
+    if opts.passes.is_empty() && !cameras && !rgbd {
         return Err(Error::Config(
             "nothing to simulate: no LiDAR pass, no cameras, no RGB-D".into(),
         ));
@@ -309,7 +326,7 @@ pub fn simulate(
         .cycle()
         .take(cfg.scene.trees)
         .sum();
-    if (opts.cameras || opts.rgbd) && n_fruit > u32::from(u16::MAX) {
+    if (cameras || rgbd) && n_fruit > u32::from(u16::MAX) {
         return Err(Error::Config(format!(
             "{n_fruit} fruits: 16-bit instance masks hold at most 65535"
         )));
@@ -479,13 +496,13 @@ pub fn simulate(
             theta_phi_deg: [plan.theta_deg, plan.phi_deg],
         });
     }
-    let (photo_views, stems, photo_summary) = if opts.cameras {
+    let (photo_views, stems, photo_summary) = if cameras {
         let (v, s, p) = crate::photos::write_photo_set(&scene, &mut files, progress)?;
         (v, s, Some(p))
     } else {
         (Vec::new(), Vec::new(), None)
     };
-    let rgbd_summary = if opts.rgbd {
+    let rgbd_summary = if rgbd {
         Some(crate::rgbd::write_captures(&scene, &mut files, progress)?)
     } else {
         None
@@ -531,7 +548,7 @@ pub fn simulate(
         Ok(())
     })?;
     files.done(rel);
-    if opts.cameras {
+    if cameras {
         let rel = "truth/visibility_photos.csv";
         atomic::write_with(files.path(rel)?, |w| {
             writeln!(w, "photo,fruit,tree,visible_px,footprint_px,share")?;

@@ -107,7 +107,11 @@ pub fn photo_set(scene: &Scene) -> Result<Vec<Photo>> {
     if cfg.pitches_deg.is_empty() {
         return Err(Error::Config("cameras.pitches_deg is empty".into()));
     }
-    if let Some(p) = cfg.pitches_deg.iter().find(|p| !(p.abs() < 85.0)) {
+    if let Some(p) = cfg
+        .pitches_deg
+        .iter()
+        .find(|p| p.is_nan() || p.abs() >= 85.0)
+    {
         return Err(Error::Config(format!(
             "cameras.pitches_deg: {p}° must lie within ±85°"
         )));

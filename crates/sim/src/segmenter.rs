@@ -173,8 +173,8 @@ pub fn segment<R: Rng + ?Sized>(
             }
         }
     }
-    for g in 1..=groups.len() {
-        border_noise(&mut lab, w, h, g as u16, boxes[g], cfg, rng);
+    for (g, bbox) in boxes.iter().enumerate().skip(1) {
+        border_noise(&mut lab, w, h, g as u16, *bbox, cfg, rng);
     }
     // 4. False blobs on foliage.
     let mut blobs = Vec::new();

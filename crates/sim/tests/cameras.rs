@@ -199,8 +199,8 @@ fn renders_do_not_depend_on_the_thread_count() {
         let (mut s, mut n) = ([0f64; 3], 0f64);
         for k in 0..one.fruit.len() {
             if want(k) {
-                for c in 0..3 {
-                    s[c] += f64::from(one.rgb[3 * k + c]);
+                for (c, acc) in s.iter_mut().enumerate() {
+                    *acc += f64::from(one.rgb[3 * k + c]);
                 }
                 n += 1.0;
             }

@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use indicatif::ProgressBar;
 use sim::SimConfig;
 use sim::mtls::PassSpec;
-use sim::output::RunOptions;
+use sim::output::{RunOptions, Sensors};
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
@@ -101,24 +101,27 @@ pub fn run(args: Args) -> Result<()> {
     };
     let opts = RunOptions {
         passes,
+        ..RunOptions::default()
+    };
+    let sensors = Sensors {
         cameras: args.cameras,
         rgbd: args.rgbd,
-        ..RunOptions::default()
     };
     let bar: Mutex<Option<(String, ProgressBar)>> = Mutex::new(None);
     let t0 = Instant::now();
-    let summary = sim::output::simulate(&cfg, &opts, &args.out, &|stage, done, total| {
-        let mut b = bar.lock().expect("progress lock");
-        if b.as_ref().is_none_or(|(s, _)| s != stage) {
-            if let Some((_, old)) = b.take() {
-                old.finish();
+    let summary =
+        sim::output::simulate_with(&cfg, &opts, sensors, &args.out, &|stage, done, total| {
+            let mut b = bar.lock().expect("progress lock");
+            if b.as_ref().is_none_or(|(s, _)| s != stage) {
+                if let Some((_, old)) = b.take() {
+                    old.finish();
+                }
+                *b = Some((stage.to_string(), progress(total, stage)));
             }
-            *b = Some((stage.to_string(), progress(total, stage)));
-        }
-        if let Some((_, pb)) = b.as_ref() {
-            pb.set_position(done);
-        }
-    })?;
+            if let Some((_, pb)) = b.as_ref() {
+                pb.set_position(done);
+            }
+        })?;
     if let Some((_, pb)) = bar.lock().expect("progress lock").take() {
         pb.finish();
     }
