@@ -81,7 +81,11 @@ mod tests {
             ..Default::default()
         };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        let m = cfg.apple.clone();
+        // The apple's own (specular) noise off too, then its own noise on.
+        let m = MaterialConfig {
+            noise_sd: None,
+            ..cfg.apple.clone()
+        };
         let a = apparent(&cfg, &m, 66.7, 1.0, 0.02, &mut rng);
         assert!((a.reflectance - 66.7).abs() < 1e-9);
         assert_eq!(a.byte(), 67);
@@ -89,6 +93,14 @@ mod tests {
         assert!((rim.reflectance - 66.7 * 0.5 * 0.5).abs() < 1e-9);
         let leaf = apparent(&cfg, &cfg.leaf, 48.5, 0.5, 0.01, &mut rng);
         assert!((leaf.reflectance - 48.5 * 0.5f64.powf(1.4)).abs() < 1e-9);
+        let noisy: Vec<f64> = (0..2000)
+            .map(|_| apparent(&cfg, &cfg.apple, 50.0, 1.0, 0.02, &mut rng).reflectance - 50.0)
+            .collect();
+        let sd = (noisy.iter().map(|d| d * d).sum::<f64>() / noisy.len() as f64).sqrt();
+        assert!(
+            (sd - cfg.apple.noise_sd.unwrap()).abs() < 0.5,
+            "apple noise sd {sd}"
+        );
     }
 
     #[test]
