@@ -22,8 +22,21 @@
 //! velodyne_decoder and ROS use other axes: `x_ros = Y`, `y_ros = −X`, `z_ros = Z`.
 
 use crate::error::{Error, Result};
-use crate::types::Model;
+use crate::types::{AZIMUTH_PER_TURN, AZIMUTH_UNIT_DEG, Model};
 use std::path::Path;
+use std::sync::OnceLock;
+
+/// `(sin α, cos α)` of every whole azimuth step `α = k · 0.01°`, `k = 0..36000`, computed as
+/// `(k · 0.01°).to_radians().sin_cos()` — bit for bit what [`Calibration::ray`] computes for a
+/// laser without azimuth offset at that azimuth. 36000 × 16 bytes, built once per process.
+pub fn azimuth_sin_cos_table() -> &'static [(f64, f64)] {
+    static TABLE: OnceLock<Vec<(f64, f64)>> = OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..AZIMUTH_PER_TURN)
+            .map(|k| (f64::from(k) * AZIMUTH_UNIT_DEG).to_radians().sin_cos())
+            .collect()
+    })
+}
 
 /// One laser's calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -161,7 +174,7 @@ impl Calibration {
         vertical_correction: bool,
     ) -> ([f64; 3], [f64; 3]) {
         let l = &self.lasers[laser];
-        let (sa, ca) = (azimuth_deg + l.azimuth_offset_deg).to_radians().sin_cos();
+        let (sa, ca) = self.azimuth_sin_cos(laser, azimuth_deg);
         let (sw, cw) = (l.sin_elevation, l.cos_elevation);
         let dir = [cw * sa, cw * ca, sw];
         let origin = if vertical_correction {
@@ -170,6 +183,33 @@ impl Calibration {
             [0.0; 3]
         };
         (origin, dir)
+    }
+
+    /// The azimuth offset of `laser` in whole 0.01° steps, in `0..36000`, when it is one
+    /// (within 1e-9°); `None` for offsets between steps (those take the `sin_cos` path).
+    pub fn azimuth_offset_steps(&self, laser: usize) -> Option<u32> {
+        let off = self.lasers[laser].azimuth_offset_deg / AZIMUTH_UNIT_DEG;
+        let k = off.round();
+        ((off - k).abs() < 1e-7).then(|| (k as i64).rem_euclid(i64::from(AZIMUTH_PER_TURN)) as u32)
+    }
+
+    /// `(sin α, cos α)` of `α = azimuth_deg + azimuth_offset_deg[laser]`: from
+    /// [`azimuth_sin_cos_table`] when `azimuth_deg` is exactly a whole 0.01° step `k · 0.01` (as
+    /// the decoder's packet-rate azimuths are) and the offset is whole steps, else `sin_cos`.
+    /// The decoder uses the same rule, so both give the same bits.
+    #[inline]
+    pub fn azimuth_sin_cos(&self, laser: usize, azimuth_deg: f64) -> (f64, f64) {
+        let k = (azimuth_deg * 100.0).round();
+        if (0.0..f64::from(AZIMUTH_PER_TURN)).contains(&k)
+            && k * AZIMUTH_UNIT_DEG == azimuth_deg
+            && let Some(o) = self.azimuth_offset_steps(laser)
+        {
+            let i = (k as u32 + o) % u32::from(AZIMUTH_PER_TURN);
+            return azimuth_sin_cos_table()[i as usize];
+        }
+        (azimuth_deg + self.lasers[laser].azimuth_offset_deg)
+            .to_radians()
+            .sin_cos()
     }
 
     /// The point at range `r` [m] along [`Calibration::ray`].

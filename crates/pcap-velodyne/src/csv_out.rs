@@ -7,6 +7,7 @@
 //! the top of the UTC hour of the first packet (3 decimals); `return_type` 1 strongest, 2 last,
 //! 3 both; `frame` the rotation index.
 
+use crate::columns::PointColumns;
 use crate::packet::Point;
 use std::io::Write;
 
@@ -22,7 +23,22 @@ pub fn write_header(w: &mut dyn Write) -> std::io::Result<()> {
 /// Writes one row per point.
 pub fn write_points(w: &mut dyn Write, points: &[Point]) -> std::io::Result<()> {
     for p in points {
-        writeln!(
+        write_row(w, p)?;
+    }
+    Ok(())
+}
+
+/// Writes one row per point of `columns` (the same text as [`write_points`]).
+pub fn write_columns(w: &mut dyn Write, columns: &PointColumns) -> std::io::Result<()> {
+    for p in columns.iter() {
+        write_row(w, &p)?;
+    }
+    Ok(())
+}
+
+#[inline]
+fn write_row(w: &mut dyn Write, p: &Point) -> std::io::Result<()> {
+    writeln!(
             w,
             "{},{},{},{},{},{:.4},{:.3},{:.3},{},{}",
             p.xyz[0],
@@ -35,7 +51,5 @@ pub fn write_points(w: &mut dyn Write, points: &[Point]) -> std::io::Result<()> 
             p.time_s * 1e6,
             p.return_type,
             p.frame
-        )?;
-    }
-    Ok(())
+    )
 }

@@ -18,13 +18,14 @@
 //! column. The capture clock is often wrong by seconds (2.992 s in the GRAP sample): the summary
 //! reports `capture_minus_sensor_s`, and sensor time is what the points carry.
 
+use crate::columns::{PointColumns, PointSink, ScanBuffer};
 use crate::container::{ContainerKind, SkipCounts};
 use crate::error::{Error, Result};
 use crate::packet::AzimuthInterpolation;
 use crate::position::NmeaKind;
 use crate::stream::Scans;
 use crate::types::{DEFAULT_DATA_PORT, DEFAULT_POSITION_PORT, Model, ReturnMode};
-use pointcloud::{Frame, PointCloud, TimeReference};
+use pointcloud::{PointCloud, TimeReference};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -230,9 +231,25 @@ pub struct Decoded {
     pub summary: DecodeSummary,
 }
 
-/// Decodes a pcap / pcapng / MCAP capture into one cloud (built on the streaming [`Scans`]).
+/// Decodes a pcap / pcapng / MCAP capture into one cloud (built on the streaming [`Scans`],
+/// in columns).
 pub fn decode_file(path: &Path, config: &DecodeConfig) -> Result<Decoded> {
-    collect(Scans::open(path, config)?)
+    let (columns, summary) = decode_columns(path, config)?;
+    Ok(Decoded {
+        cloud: columns.into_cloud(),
+        summary,
+    })
+}
+
+/// Decodes a capture into [`PointColumns`] (the fast path: no per-point struct, one `Vec` per
+/// column, ready for numpy or [`PointColumns::into_cloud`]).
+pub fn decode_columns(path: &Path, config: &DecodeConfig) -> Result<(PointColumns, DecodeSummary)> {
+    let scans = Scans::open_columns(path, config)?;
+    // Room for the largest point count the file can hold (one 1248-byte pcap record of 384
+    // returns per packet), capped: untouched capacity costs no memory.
+    let size = std::fs::metadata(path).map_or(0, |m| m.len());
+    let estimate = (size / 1248 * 384).min(1 << 26) as usize;
+    collect_columns(scans, estimate)
 }
 
 /// Decodes a capture from any reader (`name` names it in errors and the summary).
@@ -249,61 +266,51 @@ pub fn decode_reader<R: std::io::Read>(
         config.position_port,
         &config.mcap_topic,
     )?;
-    collect(Scans::new(source, config)?)
-}
-
-fn collect<R: std::io::Read>(mut scans: Scans<R>) -> Result<Decoded> {
-    let mut b = CloudBuilder::default();
-    for scan in &mut scans {
-        b.push(&scan?.points);
-    }
-    let summary = scans.summary();
+    let (columns, summary) = collect_columns(Scans::with_buffer(source, config)?, 0)?;
     Ok(Decoded {
-        cloud: b.finish(),
+        cloud: columns.into_cloud(),
         summary,
     })
+}
+
+fn collect_columns<R: std::io::Read>(
+    mut scans: Scans<R, PointColumns>,
+    capacity: usize,
+) -> Result<(PointColumns, DecodeSummary)> {
+    let mut all = PointColumns::with_capacity(capacity);
+    for scan in &mut scans {
+        all.append_points(&mut scan?.points);
+    }
+    Ok((all, scans.summary()))
 }
 
 /// Accumulates points into the columns of a [`PointCloud`].
 #[derive(Debug, Default)]
 pub struct CloudBuilder {
-    xyz: Vec<[f32; 3]>,
-    refl: Vec<f32>,
-    laser: Vec<u8>,
-    rt: Vec<u8>,
-    scan: Vec<u32>,
-    time: Vec<f64>,
-    az: Vec<f64>,
-    dist: Vec<f64>,
+    columns: PointColumns,
 }
 
 impl CloudBuilder {
     /// Appends points.
     pub fn push(&mut self, points: &[crate::Point]) {
+        self.columns.reserve_points(points.len());
         for p in points {
-            self.xyz.push(p.xyz);
-            self.refl.push(f32::from(p.reflectivity));
-            self.laser.push(p.laser_id);
-            self.rt.push(p.return_type);
-            self.scan.push(p.frame);
-            self.time.push(p.time_s);
-            self.az.push(p.azimuth_deg);
-            self.dist.push(p.distance_m);
+            self.columns.push_point(*p);
+        }
+    }
+
+    /// Appends columns (moves their points out of `columns`).
+    pub fn push_columns(&mut self, columns: &mut PointColumns) {
+        if self.columns.is_empty() {
+            std::mem::swap(&mut self.columns, columns);
+        } else {
+            self.columns.append_points(columns);
         }
     }
 
     /// The cloud (sensor frame, PastHour times).
     pub fn finish(self) -> PointCloud {
-        let mut c = PointCloud::from_xyz(Frame::Sensor, self.xyz);
-        c.reflectance = Some(self.refl);
-        c.laser_id = Some(self.laser);
-        c.return_type = Some(self.rt);
-        c.scan_id = Some(self.scan);
-        c.time = Some(self.time);
-        c.time_reference = TimeReference::PastHour;
-        c.set_extra("azimuth_deg", self.az);
-        c.set_extra("distance_m", self.dist);
-        c
+        self.columns.into_cloud()
     }
 }
 

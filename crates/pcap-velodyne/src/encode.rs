@@ -400,10 +400,163 @@ pub fn cdr_navsatfix(fix: &NavSatFix, frame_id: &str) -> Vec<u8> {
     c.0
 }
 
+/// A pass-through writer that also keeps a copy of every byte written at or after a mark (set
+/// just before the MCAP summary is written), so that [`McapWriter::finish`] can put the summary
+/// in a canonical order and rewrite it in place.
+struct TailCopy<W> {
+    inner: W,
+    state: std::sync::Arc<std::sync::Mutex<TailState>>,
+}
+
+/// The stream position, and the mark with the copy of the bytes written from it on.
+#[derive(Default)]
+struct TailState {
+    pos: u64,
+    tail: Option<(u64, Vec<u8>)>,
+}
+
+impl<W: Write> Write for TailCopy<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let pos = st.pos;
+        if let Some((mark, copy)) = &mut st.tail
+            && pos + n as u64 > *mark
+        {
+            let skip = mark.saturating_sub(pos) as usize;
+            let at = (pos + skip as u64 - *mark) as usize;
+            let bytes = &buf[skip..n];
+            if copy.len() < at + bytes.len() {
+                copy.resize(at + bytes.len(), 0);
+            }
+            copy[at..at + bytes.len()].copy_from_slice(bytes);
+        }
+        st.pos = pos + n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<W: Seek> Seek for TailCopy<W> {
+    fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+        let pos = self.inner.seek(to)?;
+        self.state.lock().unwrap_or_else(|e| e.into_inner()).pos = pos;
+        Ok(pos)
+    }
+}
+
+/// MCAP opcodes of the records the canonical summary reorders.
+const MCAP_OP_SCHEMA: u8 = 0x03;
+const MCAP_OP_CHANNEL: u8 = 0x04;
+const MCAP_OP_FOOTER: u8 = 0x02;
+/// Footer record (opcode, length, summary_start, summary_offset_start, summary_crc) + magic.
+const MCAP_FOOTER_AND_MAGIC: usize = 1 + 8 + 20 + 8;
+
+/// CRC-32 (IEEE 802.3, reflected, as MCAP uses) of `data`.
+fn crc32(data: &[u8]) -> u32 {
+    static TABLE: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
+    let t = TABLE.get_or_init(|| {
+        let mut t = [0u32; 256];
+        for (i, e) in t.iter_mut().enumerate() {
+            let mut c = i as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            }
+            *e = c;
+        }
+        t
+    });
+    let mut c = !0u32;
+    for &b in data {
+        c = t[((c ^ u32::from(b)) & 0xFF) as usize] ^ (c >> 8);
+    }
+    !c
+}
+
+/// The summary section of an MCAP whose bytes from absolute offset `mark` on are `tail`, with
+/// every run of Schema and of Channel records sorted by id (the `mcap` crate writes them from
+/// `HashMap`s, in an order that changes from run to run) and the footer's summary CRC
+/// recomputed. Returns `(summary_start, bytes from there to the end of the footer)`, or `None`
+/// when the tail does not end in a footer whose summary lies inside it.
+fn canonical_summary(mark: u64, tail: &[u8]) -> Option<(u64, Vec<u8>)> {
+    let n = tail.len();
+    if n < MCAP_FOOTER_AND_MAGIC {
+        return None;
+    }
+    let footer = n - MCAP_FOOTER_AND_MAGIC;
+    if tail[footer] != MCAP_OP_FOOTER {
+        return None;
+    }
+    let u64_at = |o: usize| u64::from_le_bytes(tail[o..o + 8].try_into().expect("8 bytes"));
+    let summary_start = u64_at(footer + 9);
+    let offsets_start = u64_at(footer + 17);
+    let crc_in = u32::from_le_bytes(tail[footer + 25..footer + 29].try_into().expect("4 bytes"));
+    if summary_start == 0 || summary_start < mark {
+        return None;
+    }
+    let s0 = (summary_start - mark) as usize;
+    let s1 = if offsets_start == 0 {
+        footer
+    } else {
+        offsets_start.checked_sub(mark)? as usize
+    };
+    if s0 > s1 || s1 > footer {
+        return None;
+    }
+    // Split the summary records [s0, s1) into (opcode, id, bytes).
+    let mut recs: Vec<(u8, u16, &[u8])> = Vec::new();
+    let mut o = s0;
+    while o < s1 {
+        if o + 9 > s1 {
+            return None;
+        }
+        let len = usize::try_from(u64_at(o + 1)).ok()?;
+        let end = (o + 9).checked_add(len)?;
+        if end > s1 {
+            return None;
+        }
+        let id = if len >= 2 {
+            u16::from_le_bytes([tail[o + 9], tail[o + 10]])
+        } else {
+            0
+        };
+        recs.push((tail[o], id, &tail[o..end]));
+        o = end;
+    }
+    let mut i = 0;
+    while i < recs.len() {
+        let op = recs[i].0;
+        let mut j = i + 1;
+        while j < recs.len() && recs[j].0 == op {
+            j += 1;
+        }
+        if op == MCAP_OP_SCHEMA || op == MCAP_OP_CHANNEL {
+            recs[i..j].sort_by_key(|r| r.1);
+        }
+        i = j;
+    }
+    let mut out = Vec::with_capacity(footer + 29 - s0);
+    for r in &recs {
+        out.extend_from_slice(r.2);
+    }
+    out.extend_from_slice(&tail[s1..footer + 25]);
+    let crc = if crc_in == 0 { 0 } else { crc32(&out) };
+    out.extend_from_slice(&crc.to_le_bytes());
+    Some((summary_start, out))
+}
+
 /// Writes a ROS 2 MCAP (profile `ros2`, zstd chunks, summary with indexes): `VelodyneScan`
 /// messages on one topic and optionally `NavSatFix` messages on another.
+///
+/// Deterministic: the same calls give the same bytes. (The `mcap` crate writes the summary's
+/// Schema and Channel records from `HashMap`s, in an order that changes from run to run;
+/// [`McapWriter::finish`] sorts them by id and rewrites the summary and its CRC in place.)
 pub struct McapWriter<W: Write + Seek> {
-    w: mcap::Writer<W>,
+    w: mcap::Writer<TailCopy<W>>,
+    state: std::sync::Arc<std::sync::Mutex<TailState>>,
     scan_channel: u16,
     fix_channel: u16,
     seq: u32,
@@ -419,7 +572,16 @@ fn mcap_err(what: &str, e: mcap::McapError) -> Error {
 impl<W: Write + Seek> McapWriter<W> {
     /// Starts an MCAP with a `VelodyneScan` channel on `scan_topic` and a `NavSatFix` channel on
     /// `fix_topic`.
-    pub fn new(w: W, scan_topic: &str, fix_topic: &str) -> Result<Self> {
+    pub fn new(mut w: W, scan_topic: &str, fix_topic: &str) -> Result<Self> {
+        let pos = w.stream_position().map_err(|e| Error::Write {
+            what: "MCAP header".into(),
+            message: e.to_string(),
+        })?;
+        let state = std::sync::Arc::new(std::sync::Mutex::new(TailState { pos, tail: None }));
+        let w = TailCopy {
+            inner: w,
+            state: state.clone(),
+        };
         let mut w = mcap::WriteOptions::new()
             .profile("ros2")
             .library("fruitcloud pcap-velodyne")
@@ -444,6 +606,7 @@ impl<W: Write + Seek> McapWriter<W> {
             .map_err(|e| mcap_err("MCAP channel", e))?;
         Ok(McapWriter {
             w,
+            state,
             scan_channel,
             fix_channel,
             seq: 0,
@@ -491,7 +654,31 @@ impl<W: Write + Seek> McapWriter<W> {
 
     /// Writes the summary and footer; returns the inner writer.
     pub fn finish(mut self) -> Result<W> {
+        {
+            let mut st = self.state.lock().unwrap_or_else(|e| e.into_inner());
+            st.tail = Some((st.pos, Vec::new()));
+        }
         self.w.finish().map_err(|e| mcap_err("MCAP summary", e))?;
-        Ok(self.w.into_inner())
+        let tail = self
+            .state
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .tail
+            .take();
+        let mut inner = self.w.into_inner().inner;
+        if let Some((mark, bytes)) = tail
+            && let Some((start, summary)) = canonical_summary(mark, &bytes)
+        {
+            let io = |e: std::io::Error| Error::Write {
+                what: "MCAP summary".into(),
+                message: e.to_string(),
+            };
+            let end = inner.stream_position().map_err(io)?;
+            inner.seek(std::io::SeekFrom::Start(start)).map_err(io)?;
+            inner.write_all(&summary).map_err(io)?;
+            inner.seek(std::io::SeekFrom::Start(end)).map_err(io)?;
+            inner.flush().map_err(io)?;
+        }
+        Ok(inner)
     }
 }

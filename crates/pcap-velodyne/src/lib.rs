@@ -13,9 +13,31 @@
 //! ([`calib`]). velodyne_decoder / ROS axes are `x = Y`, `y = −X`, `z = Z`.
 //!
 //! The [`encode`] module writes packets, pcap and MCAP for the simulator and for round-trip tests.
+//!
+//! ## Fast paths
+//! [`decode_columns`] and [`Scans::open_columns`] decode into [`PointColumns`] (one `Vec` per
+//! column, the layout of `PointCloud`, moved into numpy or a cloud without copying); `Vec<Point>`
+//! scans ([`Scans::open`]) remain for code that wants structs. The packet decoder looks the
+//! azimuth's sine and cosine up in a table of the 36000 steps ([`calib::azimuth_sin_cos_table`]),
+//! precomputes every laser's geometry and the model's firing timings, and is monomorphised for
+//! the return mode and the sink; see `benches/decode` for the numbers against velodyne_decoder.
+//!
+//! ## Byte-level entry points (for fuzzing and for callers without files)
+//! Every stage takes bytes or any [`std::io::Read`], and bad input gives an [`Error`] naming the
+//! byte offset, never a panic:
+//! - [`PacketSource::from_reader`] (`&[u8]` is a `Read`): sniffs pcap / pcapng / MCAP and yields
+//!   [`container::Captured`] packets, counting skips in [`SkipCounts`];
+//! - [`container::pcap::PcapReader`], [`container::pcapng::PcapngReader`] (records),
+//!   [`container::net::udp_payload`] (link layer → UDP payload),
+//!   [`container::mcap::decode_velodyne_scan`] (one CDR `VelodyneScan` message);
+//! - [`DataPacket::new`] + [`PacketDecoder::decode`] (one 1206-byte packet into any
+//!   [`PointSink`]), [`PositionPacket::parse`], [`parse_nmea`];
+//! - [`StreamDecoder`] (packets pushed one at a time), [`Scans::with_buffer`] / [`Scans::new`]
+//!   over any source, [`decode_reader`] (a whole capture from a reader).
 #![deny(missing_docs)]
 
 pub mod calib;
+pub mod columns;
 pub mod container;
 pub mod csv_out;
 pub mod decode;
@@ -28,9 +50,10 @@ pub mod stream;
 pub mod types;
 
 pub use calib::Calibration;
+pub use columns::{PointColumns, PointSink, ScanBuffer};
 pub use container::{ContainerKind, PacketSource, SkipCounts};
 pub use decode::{
-    CloudBuilder, DecodeConfig, DecodeSummary, Decoded, decode_file, decode_reader, iso_utc,
+    CloudBuilder, DecodeConfig, DecodeSummary, Decoded, decode_columns, decode_file, decode_reader, iso_utc,
     to_unix_utc,
 };
 pub use error::{Error, Result};

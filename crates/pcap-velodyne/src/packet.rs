@@ -29,6 +29,7 @@
 #![allow(clippy::needless_range_loop)] // block/slot indices mirror the packet layout
 
 use crate::calib::Calibration;
+use crate::columns::PointSink;
 use crate::scan::ScanBatcher;
 use crate::types::*;
 use serde::{Deserialize, Serialize};
@@ -56,6 +57,100 @@ fn timing_f32(model: Model, s: usize, c: usize) -> f32 {
         Model::Vlp32c => 55.296f64 * 1e-6 * s as f64 + 2.304f64 * 1e-6 * (c / 2) as f64,
     };
     v as f32
+}
+
+/// Firing timings of a model, tabulated once: the f32 times of velodyne_decoder 3 (for its
+/// azimuth arithmetic, bit for bit) and the f64 channel offsets of [`Model::channel_offset_us`].
+struct Timing {
+    /// `timing_f32(s, 0)` per slot.
+    slot_f32: [f32; BLOCKS_PER_PACKET],
+    /// `timing_f32(s, c) − timing_f32(s, 0)` per slot and channel.
+    dt_f32: [[f32; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+    /// `model.channel_offset_us(c)` [µs].
+    channel_us: [f64; CHANNELS_PER_BLOCK],
+    /// `model.laser_of_channel(c)`.
+    laser: [u8; CHANNELS_PER_BLOCK],
+}
+
+fn timing(model: Model) -> &'static Timing {
+    static TABLES: std::sync::OnceLock<Vec<Timing>> = std::sync::OnceLock::new();
+    let tables = TABLES.get_or_init(|| {
+        Model::ALL
+            .iter()
+            .map(|&m| {
+                let mut t = Timing {
+                    slot_f32: [0.0; BLOCKS_PER_PACKET],
+                    dt_f32: [[0.0; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+                    channel_us: [0.0; CHANNELS_PER_BLOCK],
+                    laser: [0; CHANNELS_PER_BLOCK],
+                };
+                for s in 0..BLOCKS_PER_PACKET {
+                    t.slot_f32[s] = timing_f32(m, s, 0);
+                    for c in 0..CHANNELS_PER_BLOCK {
+                        t.dt_f32[s][c] = timing_f32(m, s, c) - t.slot_f32[s];
+                    }
+                }
+                for c in 0..CHANNELS_PER_BLOCK {
+                    t.channel_us[c] = m.channel_offset_us(c);
+                    t.laser[c] = m.laser_of_channel(c) as u8;
+                }
+                t
+            })
+            .collect()
+    });
+    &tables[Model::ALL.iter().position(|&m| m == model).expect("in ALL")]
+}
+
+/// The packet-rate firing azimuths in whole 0.01° steps (`0..36000`) of every (slot, channel);
+/// slots without a valid block are left 0 (see the module docs).
+fn firing_steps(
+    t: &Timing,
+    step: usize,
+    azimuth: &[u16; BLOCKS_PER_PACKET],
+    ok: &[bool; BLOCKS_PER_PACKET],
+    out: &mut [[u16; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+) {
+    let n = BLOCKS_PER_PACKET / step;
+    // The azimuth of a slot: its first valid block.
+    let mut slot_az = [None; BLOCKS_PER_PACKET];
+    for s in 0..n {
+        let b = s * step;
+        slot_az[s] = if ok[b] {
+            Some(azimuth[b])
+        } else if step == 2 && ok[b + 1] {
+            Some(azimuth[b + 1])
+        } else {
+            None
+        };
+    }
+    let first = (0..n).find(|&s| slot_az[s].is_some());
+    let last = (0..n).rev().find(|&s| slot_az[s].is_some());
+    let rate: f32 = match (first, last) {
+        (Some(s0), Some(s1)) if s1 > s0 => {
+            let a0 = i32::from(slot_az[s0].expect("valid"));
+            let a1 = i32::from(slot_az[s1].expect("valid"));
+            let diff = (a1 - a0 + 36000) % 36000;
+            if diff > 500 * (s1 - s0) as i32 {
+                0.0 // a glitch or a stopped head: no interpolation
+            } else {
+                diff as f32 / (t.slot_f32[s1] - t.slot_f32[s0])
+            }
+        }
+        _ => 0.0,
+    };
+    for s in 0..n {
+        let Some(a) = slot_az[s] else { continue };
+        let a = f32::from(a);
+        for c in 0..CHANNELS_PER_BLOCK {
+            let f = (a + rate * t.dt_f32[s][c]) + 36000.0f32;
+            // `f.round()` without the libm call: f ∈ [36000, 2^17) is positive and its ulp
+            // (≤ 2^-7) divides 0.5, so `f + 0.5` is exact and truncation is round-half-up,
+            // which equals round-half-away-from-zero for positive values.
+            debug_assert!((32768.0..131072.0).contains(&f));
+            let k = (f + 0.5f32) as u32;
+            out[s][c] = (k % 36000) as u16;
+        }
+    }
 }
 
 /// The firing azimuths [°] in [0, 360) of every (slot, channel) of a packet with block azimuths
@@ -90,30 +185,14 @@ pub fn firing_azimuths(
             }
         }
         AzimuthInterpolation::PacketRate => {
-            let first = (0..n).find(|&s| slot_az(s).is_some());
-            let last = (0..n).rev().find(|&s| slot_az(s).is_some());
-            let rate: f32 = match (first, last) {
-                (Some(s0), Some(s1)) if s1 > s0 => {
-                    let a0 = i32::from(slot_az(s0).expect("valid"));
-                    let a1 = i32::from(slot_az(s1).expect("valid"));
-                    let diff = (a1 - a0 + 36000) % 36000;
-                    if diff > 500 * (s1 - s0) as i32 {
-                        0.0 // a glitch or a stopped head: no interpolation
-                    } else {
-                        let dur = timing_f32(model, s1, 0) - timing_f32(model, s0, 0);
-                        diff as f32 / dur
-                    }
-                }
-                _ => 0.0,
-            };
+            let mut steps = [[0u16; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET];
+            firing_steps(timing(model), step, azimuth, ok, &mut steps);
             for s in 0..n {
-                let Some(a) = slot_az(s) else { continue };
-                let t0 = timing_f32(model, s, 0);
+                if slot_az(s).is_none() {
+                    continue;
+                }
                 for c in 0..CHANNELS_PER_BLOCK {
-                    let dt = timing_f32(model, s, c) - t0;
-                    let f = (f32::from(a) + rate * dt) + 36000.0f32;
-                    let k = (f.round() as i64).rem_euclid(36000);
-                    out[s][c] = k as f64 * AZIMUTH_UNIT_DEG;
+                    out[s][c] = f64::from(steps[s][c]) * AZIMUTH_UNIT_DEG;
                 }
             }
         }
@@ -286,7 +365,26 @@ pub struct PacketCounts {
     pub filtered: u32,
 }
 
+/// One laser's geometry as the decoder uses it (from [`Calibration`]).
+#[derive(Debug, Clone, Copy)]
+struct LaserGeometry {
+    cos_elevation: f64,
+    sin_elevation: f64,
+    /// Height of the beam origin [m] (0 without vertical correction).
+    origin_z: f64,
+    /// Azimuth offset [°] and, when it is whole 0.01° steps, in steps.
+    azimuth_offset_deg: f64,
+    azimuth_offset_steps: Option<u32>,
+}
+
 /// Decodes data packets of one model with one calibration.
+///
+/// Speed: the per-point work is a table look-up of `(sin α, cos α)` for the whole 0.01° firing
+/// azimuth ([`crate::calib::azimuth_sin_cos_table`]; `sin_cos` only for `block-gap`
+/// interpolation or offsets between steps), the laser's precomputed `cos ω`, `sin ω` and origin,
+/// and one push into the sink; the loops over 12 blocks × 32 channels are monomorphised for the
+/// return mode, the interpolation and the sink type. The results are bit for bit those of
+/// [`Calibration::point`] (for lasers whose azimuth offset is zero; within an ulp otherwise).
 #[derive(Debug, Clone)]
 pub struct PacketDecoder {
     model: Model,
@@ -295,6 +393,17 @@ pub struct PacketDecoder {
     filter: PointFilter,
     unit_m: f64,
     interpolation: AzimuthInterpolation,
+    geometry: Vec<LaserGeometry>,
+}
+
+/// Per-packet inputs of the monomorphised slot loop.
+struct PacketFacts<'a, 'p> {
+    pkt: &'a DataPacket<'p>,
+    ok: [bool; BLOCKS_PER_PACKET],
+    steps: [[u16; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+    degrees: [[f64; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+    single_type: u8,
+    packet_time_us: f64,
 }
 
 impl PacketDecoder {
@@ -306,6 +415,22 @@ impl PacketDecoder {
         filter: PointFilter,
         interpolation: AzimuthInterpolation,
     ) -> Self {
+        let geometry = (0..calib.lasers.len())
+            .map(|l| {
+                let c = &calib.lasers[l];
+                LaserGeometry {
+                    cos_elevation: c.cos_elevation,
+                    sin_elevation: c.sin_elevation,
+                    origin_z: if vertical_correction {
+                        c.vertical_offset_m
+                    } else {
+                        0.0
+                    },
+                    azimuth_offset_deg: c.azimuth_offset_deg,
+                    azimuth_offset_steps: calib.azimuth_offset_steps(l),
+                }
+            })
+            .collect();
         PacketDecoder {
             model,
             calib,
@@ -313,6 +438,7 @@ impl PacketDecoder {
             filter,
             unit_m: model.distance_unit_m(),
             interpolation,
+            geometry,
         }
     }
 
@@ -326,18 +452,23 @@ impl PacketDecoder {
         &self.calib
     }
 
+    /// True when vertical corrections are applied.
+    pub fn vertical_correction(&self) -> bool {
+        self.vertical_correction
+    }
+
     /// Decodes `pkt` in return mode `mode`, its stamp `packet_time_us` [µs past the first packet's
     /// hour, unwrapped]; appends the points to `out` in firing order, frames from `batcher`.
-    pub fn decode(
+    pub fn decode<S: PointSink>(
         &self,
         pkt: &DataPacket<'_>,
         mode: ReturnMode,
         packet_time_us: f64,
         batcher: &mut ScanBatcher,
-        out: &mut Vec<Point>,
+        out: &mut S,
     ) -> PacketCounts {
         let mut counts = PacketCounts::default();
-        let step = if mode == ReturnMode::Dual { 2 } else { 1 };
+        let dual = mode == ReturnMode::Dual;
         let mut az = [0u16; BLOCKS_PER_PACKET];
         let mut ok = [false; BLOCKS_PER_PACKET];
         for b in 0..BLOCKS_PER_PACKET {
@@ -348,7 +479,7 @@ impl PacketDecoder {
             }
         }
         // In dual mode both blocks of a pair must carry the same azimuth.
-        if step == 2 {
+        if dual {
             for s in 0..BLOCKS_PER_PACKET / 2 {
                 let (b0, b1) = (2 * s, 2 * s + 1);
                 if ok[b0] && ok[b1] && az[b0] != az[b1] {
@@ -357,29 +488,90 @@ impl PacketDecoder {
                 }
             }
         }
-        let azs = firing_azimuths(self.model, mode, &az, &ok, self.interpolation);
-        let t_block = self.model.block_duration_us();
-        let single_type = if mode == ReturnMode::Last {
-            RETURN_LAST
-        } else {
-            RETURN_STRONGEST
+        let mut facts = PacketFacts {
+            pkt,
+            ok,
+            steps: [[0; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+            degrees: [[0.0; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+            single_type: if mode == ReturnMode::Last {
+                RETURN_LAST
+            } else {
+                RETURN_STRONGEST
+            },
+            packet_time_us,
         };
+        // At most 384 returns per packet (12 × 32, or 6 pairs × 32 × 2).
+        out.reserve_points(BLOCKS_PER_PACKET * CHANNELS_PER_BLOCK);
+        let step = if dual { 2 } else { 1 };
+        match self.interpolation {
+            AzimuthInterpolation::PacketRate => {
+                firing_steps(timing(self.model), step, &az, &facts.ok, &mut facts.steps);
+                if dual {
+                    self.slots::<true, true, S>(&facts, batcher, out, &mut counts);
+                } else {
+                    self.slots::<false, true, S>(&facts, batcher, out, &mut counts);
+                }
+            }
+            AzimuthInterpolation::BlockGap => {
+                facts.degrees = firing_azimuths(self.model, mode, &az, &facts.ok, self.interpolation);
+                if dual {
+                    self.slots::<true, false, S>(&facts, batcher, out, &mut counts);
+                } else {
+                    self.slots::<false, false, S>(&facts, batcher, out, &mut counts);
+                }
+            }
+        }
+        counts
+    }
+
+    /// The slot loop, for one return layout (`DUAL`) and azimuth kind (`STEPS`: whole 0.01°
+    /// steps with the sin/cos table; else degrees with `sin_cos`).
+    #[inline(always)]
+    fn slots<const DUAL: bool, const STEPS: bool, S: PointSink>(
+        &self,
+        k: &PacketFacts<'_, '_>,
+        batcher: &mut ScanBatcher,
+        out: &mut S,
+        counts: &mut PacketCounts,
+    ) {
+        let step = if DUAL { 2 } else { 1 };
+        let t = timing(self.model);
+        let table = crate::calib::azimuth_sin_cos_table();
+        let t_block = self.model.block_duration_us();
         let f = self.filter;
-        let nlasers = self.model.lasers();
+        let unit = self.unit_m;
+        let geometry = &self.geometry[..];
         for s in 0..BLOCKS_PER_PACKET / step {
             let b0 = s * step;
-            if !(ok[b0] || (step == 2 && ok[b0 + 1])) {
+            if !(k.ok[b0] || (DUAL && k.ok[b0 + 1])) {
                 continue;
             }
-            let t_slot = packet_time_us + s as f64 * t_block;
+            let t_slot = k.packet_time_us + s as f64 * t_block;
             for c in 0..CHANNELS_PER_BLOCK {
-                let a = azs[s][c];
+                let (a, a_steps) = if STEPS {
+                    let st = k.steps[s][c];
+                    (f64::from(st) * AZIMUTH_UNIT_DEG, st)
+                } else {
+                    (k.degrees[s][c], 0)
+                };
                 let frame = batcher.observe(a);
-                let laser = c % nlasers;
-                let t_s = (t_slot + self.model.channel_offset_us(c)) * 1e-6;
+                let laser = t.laser[c];
+                let g = &geometry[usize::from(laser)];
+                let t_s = (t_slot + t.channel_us[c]) * 1e-6;
                 let keep_az = f.keep_azimuth(a);
+                let (sa, ca) = match g.azimuth_offset_steps {
+                    Some(o) if STEPS => {
+                        let mut i = u32::from(a_steps) + o;
+                        if i >= u32::from(AZIMUTH_PER_TURN) {
+                            i -= u32::from(AZIMUTH_PER_TURN);
+                        }
+                        table[i as usize]
+                    }
+                    _ => (a + g.azimuth_offset_deg).to_radians().sin_cos(),
+                };
+                let (dx, dy) = (g.cos_elevation * sa, g.cos_elevation * ca);
                 let mut emit = |raw: u16, refl: u8, rt: u8, counts: &mut PacketCounts| {
-                    let r = f64::from(raw) * self.unit_m;
+                    let r = f64::from(raw) * unit;
                     if !keep_az
                         || r < f.min_range_m
                         || r > f.max_range_m
@@ -388,43 +580,49 @@ impl PacketDecoder {
                         counts.filtered += 1;
                         return;
                     }
-                    let p = self.calib.point(laser, a, r, self.vertical_correction);
-                    out.push(Point {
-                        xyz: [p[0] as f32, p[1] as f32, p[2] as f32],
+                    out.push_point(Point {
+                        xyz: [
+                            (0.0 + r * dx) as f32,
+                            (0.0 + r * dy) as f32,
+                            (g.origin_z + r * g.sin_elevation) as f32,
+                        ],
                         time_s: t_s,
                         azimuth_deg: a,
                         distance_m: r,
                         reflectivity: refl,
-                        laser_id: laser as u8,
+                        laser_id: laser,
                         return_type: rt,
                         frame,
                     });
                 };
-                if step == 1 {
-                    let (raw, refl) = pkt.channel(b0, c);
+                if !DUAL {
+                    let (raw, refl) = k.pkt.channel(b0, c);
                     if raw != 0 {
-                        emit(raw, refl, single_type, &mut counts);
+                        emit(raw, refl, k.single_type, counts);
                     }
                 } else {
-                    let last = if ok[b0] { pkt.channel(b0, c) } else { (0, 0) };
-                    let strong = if ok[b0 + 1] {
-                        pkt.channel(b0 + 1, c)
+                    let last = if k.ok[b0] {
+                        k.pkt.channel(b0, c)
+                    } else {
+                        (0, 0)
+                    };
+                    let strong = if k.ok[b0 + 1] {
+                        k.pkt.channel(b0 + 1, c)
                     } else {
                         (0, 0)
                     };
                     if last.0 != 0 && last.0 == strong.0 {
-                        emit(last.0, last.1, RETURN_BOTH, &mut counts);
+                        emit(last.0, last.1, RETURN_BOTH, counts);
                     } else {
                         if last.0 != 0 {
-                            emit(last.0, last.1, RETURN_LAST, &mut counts);
+                            emit(last.0, last.1, RETURN_LAST, counts);
                         }
                         if strong.0 != 0 {
-                            emit(strong.0, strong.1, RETURN_STRONGEST, &mut counts);
+                            emit(strong.0, strong.1, RETURN_STRONGEST, counts);
                         }
                     }
                 }
             }
         }
-        counts
     }
 }

@@ -56,13 +56,14 @@ impl ScanBatcher {
     }
 }
 
-/// One rotation of points.
+/// One rotation of points, in a buffer `B`: `Vec<Point>` (structs, the default) or
+/// [`crate::PointColumns`] (columns, the fast path).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Scan {
+pub struct Scan<B = Vec<Point>> {
     /// The frame index.
     pub frame: u32,
     /// Its points in firing order.
-    pub points: Vec<Point>,
+    pub points: B,
 }
 
 #[cfg(test)]

@@ -17,6 +17,7 @@ use crate::calib::Calibration;
 use crate::container::{Captured, PacketSource};
 use crate::decode::{DecodeConfig, DecodeSummary, iso_utc};
 use crate::error::{Error, Result};
+use crate::columns::{PointColumns, PointSink, ScanBuffer};
 use crate::packet::{DataPacket, PacketDecoder, Point, PointFilter};
 use crate::position::{NmeaKind, PositionPacket, parse_nmea};
 use crate::scan::{Scan, ScanBatcher};
@@ -91,6 +92,8 @@ pub struct StreamDecoder {
     offsets: Vec<f64>,
     warned_return: bool,
     last_data_us: Option<u64>,
+    /// One packet's points, spread into the caller's sink in bulk.
+    stage: Vec<Point>,
 }
 
 impl StreamDecoder {
@@ -119,6 +122,7 @@ impl StreamDecoder {
             offsets: Vec::new(),
             warned_return: false,
             last_data_us: None,
+            stage: Vec::with_capacity(BLOCKS_PER_PACKET * CHANNELS_PER_BLOCK),
         })
     }
 
@@ -131,11 +135,11 @@ impl StreamDecoder {
     }
 
     /// Feeds one 1206-byte data packet; appends its points to `out`.
-    pub fn push_data(
+    pub fn push_data<S: PointSink>(
         &mut self,
         capture_unix_s: f64,
         payload: &[u8],
-        out: &mut Vec<Point>,
+        out: &mut S,
     ) -> Result<()> {
         let Some(pkt) = DataPacket::new(payload) else {
             self.s.skipped.wrong_size += 1;
@@ -171,7 +175,7 @@ impl StreamDecoder {
         Ok(())
     }
 
-    fn decode_one(&mut self, pkt: &DataPacket<'_>, t_us: u64, out: &mut Vec<Point>) {
+    fn decode_one<S: PointSink>(&mut self, pkt: &DataPacket<'_>, t_us: u64, out: &mut S) {
         let dec = self.decoder.as_ref().expect("decoder chosen");
         let mode = match ReturnMode::from_byte(pkt.return_mode_byte()) {
             Some(m) => m,
@@ -201,14 +205,14 @@ impl StreamDecoder {
             self.warned_return = true;
         }
         self.s.data_packets += 1;
-        let before = out.len();
-        let c = dec.decode(pkt, mode, t_us as f64, &mut self.batcher, out);
+        self.stage.clear();
+        let c = dec.decode(pkt, mode, t_us as f64, &mut self.batcher, &mut self.stage);
+        out.push_points(&self.stage);
         self.s.corrupt_blocks += u64::from(c.corrupt_blocks);
         self.s.returns_filtered += u64::from(c.filtered);
-        let _ = before;
     }
 
-    fn detect_and_flush(&mut self, out: &mut Vec<Point>) {
+    fn detect_and_flush<S: PointSink>(&mut self, out: &mut S) {
         let pending = std::mem::take(&mut self.pending);
         let Some(first) = pending.first() else { return };
         let first_pkt = DataPacket::new(&first.bytes[..]).expect("1206 bytes");
@@ -366,25 +370,27 @@ impl StreamDecoder {
     }
 
     /// Flushes the look-ahead (short captures) into `out`.
-    pub fn finish(&mut self, out: &mut Vec<Point>) {
+    pub fn finish<S: PointSink>(&mut self, out: &mut S) {
         if self.decoder.is_none() && !self.pending.is_empty() {
             self.detect_and_flush(out);
         }
     }
 
     /// Records the range of points output (call for every point kept downstream).
-    fn note_points(&mut self, pts: &[Point]) {
-        if pts.is_empty() {
+    fn note_points<B: ScanBuffer>(&mut self, pts: &B) {
+        let n = pts.point_count();
+        if n == 0 {
             return;
         }
-        self.s.points += pts.len() as u64;
+        self.s.points += n as u64;
         let (mut lo, mut hi) = self
             .s
             .time_range_past_hour_s
             .map_or((f64::INFINITY, f64::NEG_INFINITY), |[a, b]| (a, b));
-        for p in pts {
-            lo = lo.min(p.time_s);
-            hi = hi.max(p.time_s);
+        for i in 0..n {
+            let t = pts.time_at(i);
+            lo = lo.min(t);
+            hi = hi.max(t);
         }
         self.s.time_range_past_hour_s = Some([lo, hi]);
     }
@@ -417,17 +423,35 @@ impl StreamDecoder {
         }
         s.time_span_s = s.time_range_past_hour_s.map(|[a, b]| b - a);
         s.skipped_total = s.skipped.total();
+        let p = &s.pps;
+        if s.position_packets > 0 && p.locked < s.position_packets {
+            s.warnings.push(format!(
+                "PPS not locked in {} of {} position packets (absent {}, synchronizing {}, error {}, invalid {}): the sensor clock may not follow GNSS time, so point times can drift from UTC",
+                s.position_packets - p.locked,
+                s.position_packets,
+                p.absent,
+                p.synchronizing,
+                p.error,
+                p.invalid
+            ));
+        }
         s
     }
 }
 
-/// Scans (rotations) of a capture, streamed.
-pub struct Scans<R> {
+/// Scans (rotations) of a capture, streamed, each in a buffer `B` (`Vec<Point>` by default;
+/// [`PointColumns`] with [`Scans::open_columns`] / [`Scans::with_buffer`], the fast path).
+///
+/// Points are decoded straight into the current scan's buffer (reserved to the size of the
+/// previous scan, so it does not regrow); when a rotation ends inside a packet, the few points
+/// after the cut move to the next scan's buffer. Memory: one scan plus the 16-packet look-ahead.
+pub struct Scans<R, B = Vec<Point>> {
     source: PacketSource<R>,
     dec: StreamDecoder,
-    buf: Vec<Point>,
-    cur: Option<Scan>,
-    ready: VecDeque<Scan>,
+    buf: B,
+    cur_frame: Option<u32>,
+    last_scan_len: usize,
+    ready: VecDeque<Scan<B>>,
     finished: bool,
     frames_seen: u64,
     frame_range: Option<[u32; 2]>,
@@ -436,24 +460,48 @@ pub struct Scans<R> {
 }
 
 impl Scans<std::io::BufReader<std::fs::File>> {
-    /// Opens a capture file.
+    /// Opens a capture file (scans as `Vec<Point>`).
     pub fn open(path: &Path, cfg: &DecodeConfig) -> Result<Self> {
+        Scans::open_with(path, cfg)
+    }
+}
+
+impl Scans<std::io::BufReader<std::fs::File>, PointColumns> {
+    /// Opens a capture file, scans as [`PointColumns`] (the fast path).
+    pub fn open_columns(path: &Path, cfg: &DecodeConfig) -> Result<Self> {
+        Scans::open_with(path, cfg)
+    }
+}
+
+impl<B: ScanBuffer> Scans<std::io::BufReader<std::fs::File>, B> {
+    /// Opens a capture file, scans in buffers `B`.
+    pub fn open_with(path: &Path, cfg: &DecodeConfig) -> Result<Self> {
         cfg.validate()?;
         let source = PacketSource::open(path, cfg.data_port, cfg.position_port, &cfg.mcap_topic)?;
-        Scans::new(source, cfg)
+        Scans::with_buffer(source, cfg)
     }
 }
 
 impl<R: Read> Scans<R> {
-    /// Scans from any packet source.
+    /// Scans from any packet source (scans as `Vec<Point>`).
     pub fn new(source: PacketSource<R>, cfg: &DecodeConfig) -> Result<Self> {
+        Scans::with_buffer(source, cfg)
+    }
+}
+
+impl<R: Read, B: ScanBuffer> Scans<R, B> {
+    /// Scans from any packet source, in buffers `B`.
+    pub fn with_buffer(source: PacketSource<R>, cfg: &DecodeConfig) -> Result<Self> {
         let path = source.path().to_path_buf();
         let dec = StreamDecoder::new(cfg, &path)?;
+        let mut buf = B::default();
+        buf.reserve_points(1 << 14);
         Ok(Scans {
             source,
             dec,
-            buf: Vec::with_capacity(1024),
-            cur: None,
+            buf,
+            cur_frame: None,
+            last_scan_len: 1 << 14,
             ready: VecDeque::new(),
             finished: false,
             frames_seen: 0,
@@ -494,61 +542,75 @@ impl<R: Read> Scans<R> {
         s
     }
 
-    fn distribute(&mut self) {
+    /// Queues the finished scan held in `buf[..at]` (frame `cur_frame`); `buf` keeps the rest.
+    fn emit(&mut self, at: usize) {
+        let Some(frame) = self.cur_frame else { return };
+        if at == 0 {
+            return;
+        }
+        let tail = self.buf.split_tail(at, self.last_scan_len + self.last_scan_len / 8);
+        let done = std::mem::replace(&mut self.buf, tail);
+        self.last_scan_len = done.point_count();
+        self.dec.note_points(&done);
+        self.frames_seen += 1;
+        self.frame_range = Some(match self.frame_range {
+            None => [frame, frame],
+            Some([a, _]) => [a, frame],
+        });
+        self.ready.push_back(Scan {
+            frame,
+            points: done,
+        });
+    }
+
+    /// Cuts the points appended from `before` on into frames: a change of frame queues the scan
+    /// before it; frames before the window are dropped, the first frame past it ends the stream.
+    fn absorb(&mut self, before: usize) {
         let window = self.dec.cfg.frames;
-        let pts = std::mem::take(&mut self.buf);
-        let mut i = 0;
-        while i < pts.len() {
-            let f = pts[i].frame;
-            let mut j = i + 1;
-            while j < pts.len() && pts[j].frame == f {
-                j += 1;
+        let mut i = before;
+        while i < self.buf.point_count() {
+            let len = self.buf.point_count();
+            let f = self.buf.frame_at(i);
+            // Frames never decrease: the run of `f` ends at the first other frame.
+            let mut end = if self.buf.frame_at(len - 1) == f {
+                len
+            } else {
+                (i + 1..len)
+                    .find(|&k| self.buf.frame_at(k) != f)
+                    .unwrap_or(len)
+            };
+            let mut start = i;
+            if self.cur_frame != Some(f) {
+                // `buf[..start]` is the whole previous scan.
+                if start > 0 {
+                    self.emit(start);
+                    end -= start;
+                    start = 0;
+                }
+                self.cur_frame = Some(f);
             }
-            let run = &pts[i..j];
-            i = j;
             if let Some([a, b]) = window {
                 if f >= b {
+                    self.buf.truncate_points(start);
                     self.finished = true;
-                    break;
+                    return;
                 }
                 if f < a {
+                    // Everything before `end` is of frame `f`.
+                    self.buf.drain_front(end);
+                    i = 0;
                     continue;
                 }
             }
-            self.add_run(run);
+            i = end;
         }
-        let mut pts = pts;
-        pts.clear();
-        self.buf = pts;
-    }
-
-    fn add_run(&mut self, run: &[Point]) {
-        let f = run[0].frame;
-        match &mut self.cur {
-            Some(s) if s.frame == f => s.points.extend_from_slice(run),
-            _ => {
-                if let Some(s) = self.cur.take() {
-                    self.ready.push_back(s);
-                }
-                self.frames_seen += 1;
-                self.frame_range = Some(match self.frame_range {
-                    None => [f, f],
-                    Some([a, _]) => [a, f],
-                });
-                self.cur = Some(Scan {
-                    frame: f,
-                    points: run.to_vec(),
-                });
-            }
-        }
-        self.dec.note_points(run);
     }
 }
 
-impl<R: Read> Iterator for Scans<R> {
-    type Item = Result<Scan>;
+impl<R: Read, B: ScanBuffer> Iterator for Scans<R, B> {
+    type Item = Result<Scan<B>>;
 
-    fn next(&mut self) -> Option<Result<Scan>> {
+    fn next(&mut self) -> Option<Result<Scan<B>>> {
         loop {
             if let Some(s) = self.ready.pop_front() {
                 return Some(Ok(s));
@@ -557,8 +619,10 @@ impl<R: Read> Iterator for Scans<R> {
                 return None;
             }
             if self.finished {
-                if let Some(s) = self.cur.take() {
-                    return Some(Ok(s));
+                let n = self.buf.point_count();
+                if n > 0 {
+                    self.emit(n);
+                    continue;
                 }
                 return None;
             }
@@ -568,8 +632,9 @@ impl<R: Read> Iterator for Scans<R> {
                     return Some(Err(e));
                 }
                 Ok(None) => {
+                    let before = self.buf.point_count();
                     self.dec.finish(&mut self.buf);
-                    self.distribute();
+                    self.absorb(before);
                     self.finished = true;
                     if self.dec.s.data_packets == 0 {
                         self.errored = true;
@@ -597,12 +662,13 @@ impl<R: Read> Iterator for Scans<R> {
                     capture_unix_s,
                     payload,
                 })) => {
+                    let before = self.buf.point_count();
                     if let Err(e) = self.dec.push_data(capture_unix_s, payload, &mut self.buf) {
                         self.errored = true;
                         return Some(Err(e));
                     }
-                    if !self.buf.is_empty() {
-                        self.distribute();
+                    if self.buf.point_count() > before {
+                        self.absorb(before);
                     }
                 }
                 Ok(Some(Captured::Position {

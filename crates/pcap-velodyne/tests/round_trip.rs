@@ -3,6 +3,9 @@
 //! an hour rollover, with UTC from the position packets' NMEA.
 #![allow(clippy::needless_range_loop)] // slot/channel indices mirror the packet layout
 
+#[path = "../../../tests/support/mod.rs"]
+mod support;
+
 use pcap_velodyne::encode::{self, BlockData, ChannelReturn, McapWriter, NavSatFix, PcapWriter};
 use pcap_velodyne::types::{BLOCKS_PER_PACKET, CHANNELS_PER_BLOCK};
 use pcap_velodyne::{
@@ -368,4 +371,102 @@ fn block_gap_interpolation_also_round_trips() {
     }
     // The azimuth wraps through 0 inside the packet.
     assert!(got_az.iter().any(|&a| a > 359.0) && got_az.iter().any(|&a| a < 1.0));
+}
+
+#[test]
+fn mcap_bytes_are_identical_across_writes() {
+    // The mcap crate keeps the summary's schemas and channels in HashMaps (a new random order
+    // per map); McapWriter::finish sorts them, so every write gives the same bytes.
+    let t0 = 2_000_000_000u64;
+    let cap = synth(Model::Vlp16, ReturnMode::Strongest, 40, t0, HOUR0 + 2000.0);
+    let write = || {
+        let mut w = McapWriter::new(std::io::Cursor::new(Vec::new()), "/velodyne_packets", "/gnss/fix")
+            .unwrap();
+        for chunk in cap.packets.chunks(10) {
+            w.write_scan(chunk.last().unwrap().0, "velodyne", chunk).unwrap();
+        }
+        let fix = NavSatFix {
+            stamp_unix_s: HOUR0 + 2000.0,
+            status: 2,
+            service: 1,
+            latitude_deg: 41.6669,
+            longitude_deg: 0.4575,
+            altitude_m: 250.0,
+            position_covariance: [0.0; 9],
+            position_covariance_type: 0,
+        };
+        w.write_navsatfix(&fix, "gnss").unwrap();
+        w.finish().unwrap().into_inner()
+    };
+    let first = write();
+    for _ in 0..12 {
+        assert!(write() == first, "MCAP bytes differ between two writes");
+    }
+    // Still a valid MCAP: the mcap crate reads its summary (CRC checked) and every message.
+    let summary = mcap::Summary::read(&first).unwrap().expect("a summary");
+    assert_eq!(summary.channels.len(), 2);
+    assert_eq!(summary.schemas.len(), 2);
+    assert_eq!(summary.stats.as_ref().unwrap().message_count, 5);
+    let n = mcap::MessageStream::new(&first).unwrap().map(|m| m.unwrap()).count();
+    assert_eq!(n, 5);
+    // The channels sit in id order in the summary section.
+    let start = u64::from_le_bytes(first[first.len() - 28..first.len() - 20].try_into().unwrap());
+    let ids: Vec<u16> = {
+        let mut o = start as usize;
+        let mut ids = Vec::new();
+        while first[o] != 0x02 {
+            let len = u64::from_le_bytes(first[o + 1..o + 9].try_into().unwrap()) as usize;
+            if first[o] == 0x04 {
+                ids.push(u16::from_le_bytes([first[o + 9], first[o + 10]]));
+            }
+            o += 9 + len;
+        }
+        ids
+    };
+    assert!(ids.len() == 2 && ids[0] < ids[1], "{ids:?}");
+}
+
+#[test]
+fn column_scans_equal_struct_scans_whole_and_windowed() {
+    let grap = support::shared_data("real/GRAP-UdL-AT_MTLS_velodyne_data_20frames_sample.pcap");
+    let dir = tempfile::tempdir().unwrap();
+    let t0 = 2_000_000_000u64;
+    let dual = dir.path().join("dual.pcap");
+    let cap = synth(Model::Vlp16, ReturnMode::Dual, 400, t0, HOUR0 + 2000.0);
+    std::fs::write(&dual, write_pcap(&cap, t0, true)).unwrap();
+    for path in [grap, dual] {
+        for frames in [None, Some([3, 6]), Some([0, 1])] {
+            let cfg = DecodeConfig {
+                frames,
+                ..DecodeConfig::default()
+            };
+            let a: Vec<pcap_velodyne::Scan> = pcap_velodyne::Scans::open(&path, &cfg)
+                .unwrap()
+                .map(|s| s.unwrap())
+                .collect();
+            let mut cols = pcap_velodyne::Scans::open_columns(&path, &cfg).unwrap();
+            let b: Vec<pcap_velodyne::Scan<pcap_velodyne::PointColumns>> =
+                (&mut cols).map(|s| s.unwrap()).collect();
+            assert_eq!(a.len(), b.len(), "{} {frames:?}: scans", path.display());
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(x.frame, y.frame);
+                assert!(!x.points.is_empty());
+                assert!(x.points.iter().all(|p| p.frame == x.frame));
+                let ys: Vec<pcap_velodyne::Point> = y.points.iter().collect();
+                assert_eq!(x.points, ys, "{} frame {}", path.display(), x.frame);
+            }
+            if let Some([lo, hi]) = frames {
+                let f: Vec<u32> = a.iter().map(|s| s.frame).collect();
+                assert_eq!(f, (lo..hi).collect::<Vec<_>>());
+            }
+            // The whole-file decode is the concatenation of the scans.
+            let d = decode_file(&path, &cfg).unwrap();
+            let n: usize = a.iter().map(|s| s.points.len()).sum();
+            assert_eq!(d.cloud.len(), n);
+            assert_eq!(d.summary.points, n as u64);
+            assert_eq!(d.summary.frames, a.len() as u64);
+            let summary = cols.summary();
+            assert_eq!(summary.points, n as u64);
+        }
+    }
 }

@@ -1,11 +1,13 @@
 //! `fruitcloud decode` — Velodyne packets (pcap, pcapng, ROS 2 MCAP) → timed points.
 //! Glue only: flags override `pcap_velodyne::DecodeConfig` (section `[decode]`), the library
-//! streams the scans, this file writes them (CSV streamed; LAS/LAZ streamed in chunks; PLY, NPY,
-//! MAT and TXT through `pointcloud::io` once the whole cloud is in memory).
+//! streams the scans (as `PointColumns`), this file writes them one scan at a time, so memory
+//! stays bounded whatever the capture size: CSV rows through `pcap_velodyne::csv_out`; LAS, LAZ
+//! and TXT through `pointcloud::io`'s chunked writers; PLY, NPY and MAT (whose headers hold the
+//! point count) the same after a first decoding pass has counted the points.
 
 use crate::common::{Common, progress};
 use anyhow::{Context, Result, bail};
-use pcap_velodyne::{CloudBuilder, DecodeConfig, Model, ReturnMode, Scans, csv_out};
+use pcap_velodyne::{DecodeConfig, Model, PointColumns, ReturnMode, Scans, csv_out};
 use pointcloud::io::{self, Format, WriteOptions};
 use std::io::Write;
 use std::path::PathBuf;
@@ -116,6 +118,33 @@ fn config(args: &Args) -> Result<DecodeConfig> {
     Ok(cfg)
 }
 
+/// How the output is written.
+enum Sink {
+    /// No output file: decode for the summary only.
+    None,
+    /// CSV rows, streamed scan by scan.
+    Csv(pointcloud::atomic::AtomicFile, PathBuf),
+    /// A chunked cloud writer (one chunk per scan).
+    Cloud(Box<dyn io::CloudWriter>),
+}
+
+/// True for formats whose header holds the point count (PLY, NPY, MAT): they are written in a
+/// second pass once a first pass has counted the points, so memory stays bounded.
+fn needs_total(f: Format) -> bool {
+    matches!(f, Format::Ply | Format::PlyAscii | Format::Npy | Format::Mat)
+}
+
+/// Decodes `input` once without output and returns the points it yields.
+fn count_points(args: &Args, cfg: &DecodeConfig, bar: &indicatif::ProgressBar) -> Result<u64> {
+    let mut scans = Scans::open_columns(&args.input, cfg)?;
+    let mut n = 0u64;
+    while let Some(scan) = scans.next() {
+        n += scan?.points.len() as u64;
+        bar.set_position(scans.bytes_read());
+    }
+    Ok(n)
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     args.common.init()?;
@@ -124,43 +153,65 @@ pub fn run(args: Args) -> Result<()> {
     let size = std::fs::metadata(&args.input)
         .with_context(|| format!("reading {}", args.input.display()))?
         .len();
-    let mut scans = Scans::open(&args.input, &cfg)?;
-    let bar = progress(size, "decoding");
     let format = match &args.output {
+        Some(o) if o.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) => None,
         Some(o) => Some(Format::from_path(o)?),
         None => None,
     };
-    let is_csv = args
-        .output
-        .as_ref()
-        .is_some_and(|o| o.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")));
-    if is_csv {
-        let out = args.output.as_ref().expect("csv output");
-        let mut f = pointcloud::atomic::AtomicFile::create(out)?;
-        csv_out::write_header(f.writer()).with_context(|| format!("writing {}", out.display()))?;
-        while let Some(scan) = scans.next() {
-            let scan = scan?;
-            csv_out::write_points(f.writer(), &scan.points)
-                .with_context(|| format!("writing {}", out.display()))?;
-            bar.set_position(scans.bytes_read());
-        }
-        f.writer()
-            .flush()
-            .with_context(|| format!("writing {}", out.display()))?;
-        f.commit()?;
+    let two_pass = format.is_some_and(needs_total);
+    let bar = progress(if two_pass { 2 * size } else { size }, "decoding");
+    // Opening first reports a bad header before any output exists.
+    let mut scans = Scans::open_columns(&args.input, &cfg)?;
+    let total = if two_pass {
+        count_points(&args, &cfg, &bar)?
     } else {
-        let mut b = CloudBuilder::default();
-        while let Some(scan) = scans.next() {
-            b.push(&scan?.points);
-            bar.set_position(scans.bytes_read());
+        0
+    };
+    let base = if two_pass { size } else { 0 };
+    let mut sink = match (&args.output, format) {
+        (None, _) => Sink::None,
+        (Some(out), None) => {
+            let mut f = pointcloud::atomic::AtomicFile::create(out)?;
+            csv_out::write_header(f.writer())
+                .with_context(|| format!("writing {}", out.display()))?;
+            Sink::Csv(f, out.clone())
         }
-        if let (Some(out), Some(fmt)) = (&args.output, format) {
+        (Some(out), Some(fmt)) => {
             let options: WriteOptions = args.common.section("convert")?;
-            io::write_with_options(out, &b.finish(), Some(fmt), &options)?;
+            let schema = PointColumns::default().into_cloud();
+            Sink::Cloud(io::create_writer(out, Some(fmt), &schema, total, &options)?)
         }
+    };
+    // An error drops the sink unfinished: no output file is left.
+    while let Some(scan) = scans.next() {
+        let scan = scan?;
+        match &mut sink {
+            Sink::None => {}
+            Sink::Csv(f, out) => csv_out::write_columns(f.writer(), &scan.points)
+                .with_context(|| format!("writing {}", out.display()))?,
+            Sink::Cloud(w) => w.write_chunk(&scan.points.into_cloud())?,
+        }
+        bar.set_position(base + scans.bytes_read());
+    }
+    match sink {
+        Sink::None => {}
+        Sink::Csv(mut f, out) => {
+            f.writer()
+                .flush()
+                .with_context(|| format!("writing {}", out.display()))?;
+            f.commit()?;
+        }
+        Sink::Cloud(w) => w.finish()?,
     }
     bar.finish_and_clear();
     let summary = scans.summary();
+    if two_pass && summary.points != total {
+        bail!(
+            "{}: the second pass gave {} points, the first {total} (the file changed while being read?)",
+            args.input.display(),
+            summary.points
+        );
+    }
     let secs = t0.elapsed().as_secs_f64();
     for w in &summary.warnings {
         crate::say!("warning: {w}");
