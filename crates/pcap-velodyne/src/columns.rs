@@ -216,12 +216,15 @@ impl PointSink for PointColumns {
     }
     fn push_points(&mut self, points: &[Point]) {
         self.xyz.extend(points.iter().map(|p| p.xyz));
-        self.reflectivity.extend(points.iter().map(|p| p.reflectivity));
+        self.reflectivity
+            .extend(points.iter().map(|p| p.reflectivity));
         self.laser_id.extend(points.iter().map(|p| p.laser_id));
-        self.return_type.extend(points.iter().map(|p| p.return_type));
+        self.return_type
+            .extend(points.iter().map(|p| p.return_type));
         self.frame.extend(points.iter().map(|p| p.frame));
         self.time_s.extend(points.iter().map(|p| p.time_s));
-        self.azimuth_deg.extend(points.iter().map(|p| p.azimuth_deg));
+        self.azimuth_deg
+            .extend(points.iter().map(|p| p.azimuth_deg));
         self.distance_m.extend(points.iter().map(|p| p.distance_m));
     }
     fn reserve_points(&mut self, additional: usize) {
@@ -252,7 +255,8 @@ impl ScanBuffer for PointColumns {
         let cap = capacity.max(self.len() - at);
         let mut tail = PointColumns::with_capacity(cap);
         tail.xyz.extend_from_slice(&self.xyz[at..]);
-        tail.reflectivity.extend_from_slice(&self.reflectivity[at..]);
+        tail.reflectivity
+            .extend_from_slice(&self.reflectivity[at..]);
         tail.laser_id.extend_from_slice(&self.laser_id[at..]);
         tail.return_type.extend_from_slice(&self.return_type[at..]);
         tail.frame.extend_from_slice(&self.frame[at..]);

@@ -39,17 +39,17 @@ pub fn write_columns(w: &mut dyn Write, columns: &PointColumns) -> std::io::Resu
 #[inline]
 fn write_row(w: &mut dyn Write, p: &Point) -> std::io::Result<()> {
     writeln!(
-            w,
-            "{},{},{},{},{},{:.4},{:.3},{:.3},{},{}",
-            p.xyz[0],
-            p.xyz[1],
-            p.xyz[2],
-            p.reflectivity,
-            p.laser_id,
-            p.azimuth_deg,
-            p.distance_m,
-            p.time_s * 1e6,
-            p.return_type,
-            p.frame
+        w,
+        "{},{},{},{},{},{:.4},{:.3},{:.3},{},{}",
+        p.xyz[0],
+        p.xyz[1],
+        p.xyz[2],
+        p.reflectivity,
+        p.laser_id,
+        p.azimuth_deg,
+        p.distance_m,
+        p.time_s * 1e6,
+        p.return_type,
+        p.frame
     )
 }

@@ -53,8 +53,8 @@ pub use calib::Calibration;
 pub use columns::{PointColumns, PointSink, ScanBuffer};
 pub use container::{ContainerKind, PacketSource, SkipCounts};
 pub use decode::{
-    CloudBuilder, DecodeConfig, DecodeSummary, Decoded, decode_columns, decode_file, decode_reader, iso_utc,
-    to_unix_utc,
+    CloudBuilder, DecodeConfig, DecodeSummary, Decoded, decode_columns, decode_file, decode_reader,
+    iso_utc, to_unix_utc,
 };
 pub use error::{Error, Result};
 pub use packet::{AzimuthInterpolation, DataPacket, PacketDecoder, Point, firing_azimuths};

@@ -513,7 +513,8 @@ impl PacketDecoder {
                 }
             }
             AzimuthInterpolation::BlockGap => {
-                facts.degrees = firing_azimuths(self.model, mode, &az, &facts.ok, self.interpolation);
+                facts.degrees =
+                    firing_azimuths(self.model, mode, &az, &facts.ok, self.interpolation);
                 if dual {
                     self.slots::<true, false, S>(&facts, batcher, out, &mut counts);
                 } else {

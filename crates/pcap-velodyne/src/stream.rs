@@ -14,10 +14,10 @@
 //! contradicts the byte the decoder warns and follows the timing, unless `model` is set.
 
 use crate::calib::Calibration;
+use crate::columns::{PointColumns, PointSink, ScanBuffer};
 use crate::container::{Captured, PacketSource};
 use crate::decode::{DecodeConfig, DecodeSummary, iso_utc};
 use crate::error::{Error, Result};
-use crate::columns::{PointColumns, PointSink, ScanBuffer};
 use crate::packet::{DataPacket, PacketDecoder, Point, PointFilter};
 use crate::position::{NmeaKind, PositionPacket, parse_nmea};
 use crate::scan::{Scan, ScanBatcher};
@@ -548,7 +548,9 @@ impl<R: Read, B: ScanBuffer> Scans<R, B> {
         if at == 0 {
             return;
         }
-        let tail = self.buf.split_tail(at, self.last_scan_len + self.last_scan_len / 8);
+        let tail = self
+            .buf
+            .split_tail(at, self.last_scan_len + self.last_scan_len / 8);
         let done = std::mem::replace(&mut self.buf, tail);
         self.last_scan_len = done.point_count();
         self.dec.note_points(&done);

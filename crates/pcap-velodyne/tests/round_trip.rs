@@ -380,10 +380,15 @@ fn mcap_bytes_are_identical_across_writes() {
     let t0 = 2_000_000_000u64;
     let cap = synth(Model::Vlp16, ReturnMode::Strongest, 40, t0, HOUR0 + 2000.0);
     let write = || {
-        let mut w = McapWriter::new(std::io::Cursor::new(Vec::new()), "/velodyne_packets", "/gnss/fix")
-            .unwrap();
+        let mut w = McapWriter::new(
+            std::io::Cursor::new(Vec::new()),
+            "/velodyne_packets",
+            "/gnss/fix",
+        )
+        .unwrap();
         for chunk in cap.packets.chunks(10) {
-            w.write_scan(chunk.last().unwrap().0, "velodyne", chunk).unwrap();
+            w.write_scan(chunk.last().unwrap().0, "velodyne", chunk)
+                .unwrap();
         }
         let fix = NavSatFix {
             stamp_unix_s: HOUR0 + 2000.0,
@@ -407,10 +412,17 @@ fn mcap_bytes_are_identical_across_writes() {
     assert_eq!(summary.channels.len(), 2);
     assert_eq!(summary.schemas.len(), 2);
     assert_eq!(summary.stats.as_ref().unwrap().message_count, 5);
-    let n = mcap::MessageStream::new(&first).unwrap().map(|m| m.unwrap()).count();
+    let n = mcap::MessageStream::new(&first)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .count();
     assert_eq!(n, 5);
     // The channels sit in id order in the summary section.
-    let start = u64::from_le_bytes(first[first.len() - 28..first.len() - 20].try_into().unwrap());
+    let start = u64::from_le_bytes(
+        first[first.len() - 28..first.len() - 20]
+            .try_into()
+            .unwrap(),
+    );
     let ids: Vec<u16> = {
         let mut o = start as usize;
         let mut ids = Vec::new();

@@ -131,7 +131,10 @@ enum Sink {
 /// True for formats whose header holds the point count (PLY, NPY, MAT): they are written in a
 /// second pass once a first pass has counted the points, so memory stays bounded.
 fn needs_total(f: Format) -> bool {
-    matches!(f, Format::Ply | Format::PlyAscii | Format::Npy | Format::Mat)
+    matches!(
+        f,
+        Format::Ply | Format::PlyAscii | Format::Npy | Format::Mat
+    )
 }
 
 /// Decodes `input` once without output and returns the points it yields.
