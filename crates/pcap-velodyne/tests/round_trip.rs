@@ -412,10 +412,11 @@ fn mcap_bytes_are_identical_across_writes() {
     assert_eq!(summary.channels.len(), 2);
     assert_eq!(summary.schemas.len(), 2);
     assert_eq!(summary.stats.as_ref().unwrap().message_count, 5);
-    let n = mcap::MessageStream::new(&first)
-        .unwrap()
-        .map(|m| m.unwrap())
-        .count();
+    let mut n = 0;
+    for m in mcap::MessageStream::new(&first).unwrap() {
+        m.unwrap();
+        n += 1;
+    }
     assert_eq!(n, 5);
     // The channels sit in id order in the summary section.
     let start = u64::from_le_bytes(
