@@ -470,7 +470,10 @@ fn column_scans_equal_struct_scans_whole_and_windowed() {
             }
             if let Some([lo, hi]) = frames {
                 let f: Vec<u32> = a.iter().map(|s| s.frame).collect();
-                assert_eq!(f, (lo..hi).collect::<Vec<_>>());
+                // Consecutive frames inside the window (a short capture may end before `hi`).
+                assert!(f.iter().all(|x| (lo..hi).contains(x)), "{f:?}");
+                assert!(f.windows(2).all(|w| w[1] == w[0] + 1), "{f:?}");
+                assert!(f.first().is_none_or(|&x| x == lo), "{f:?}");
             }
             // The whole-file decode is the concatenation of the scans.
             let d = decode_file(&path, &cfg).unwrap();
