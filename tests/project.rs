@@ -460,7 +460,7 @@ fn rgbd_prepare_and_locate() {
         let c = cam.project(sp.center).unwrap();
         let r = cam.intrinsics.params[0] * sp.radius / cam.to_camera(sp.center)[2];
         csv += &format!(
-            "{},{},{},{},{},apple\n",
+            "{},{},{},{},{},1\n",
             k + 1,
             c[0] - r,
             c[1] - r,
