@@ -542,23 +542,36 @@ fn decode_columns(
     path: &std::path::Path,
     cfg: &pcap_velodyne::DecodeConfig,
 ) -> Result<(DecodeColumns, pcap_velodyne::DecodeSummary), pcap_velodyne::Error> {
-    let mut scans = pcap_velodyne::Scans::open(path, cfg)?;
-    let mut c = DecodeColumns::default();
-    for scan in &mut scans {
-        for p in &scan?.points {
-            c.x.push(p.xyz[0]);
-            c.y.push(p.xyz[1]);
-            c.z.push(p.xyz[2]);
-            c.intensity.push(p.reflectivity);
-            c.laser_id.push(p.laser_id);
-            c.azimuth_deg.push(p.azimuth_deg);
-            c.distance_m.push(p.distance_m);
-            c.time_us.push(p.time_s * 1e6);
-            c.return_type.push(p.return_type);
-            c.frame.push(p.frame);
-        }
+    // The decoder's own columnar path (reserved, bulk-filled columns); the columns move into
+    // numpy as they are, only x/y/z are split and the time scaled in place.
+    let (pc, summary) = pcap_velodyne::decode_columns(path, cfg)?;
+    let n = pc.xyz.len();
+    let (mut x, mut y, mut z) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    for p in &pc.xyz {
+        x.push(p[0]);
+        y.push(p[1]);
+        z.push(p[2]);
     }
-    let summary = scans.summary();
+    let mut time_us = pc.time_s;
+    for t in &mut time_us {
+        *t *= 1e6;
+    }
+    let c = DecodeColumns {
+        x,
+        y,
+        z,
+        intensity: pc.reflectivity,
+        laser_id: pc.laser_id,
+        azimuth_deg: pc.azimuth_deg,
+        distance_m: pc.distance_m,
+        time_us,
+        return_type: pc.return_type,
+        frame: pc.frame,
+    };
     Ok((c, summary))
 }
 
