@@ -985,6 +985,47 @@ fn simulate(
 }
 
 /// The native module.
+/// read_cameras(path, bundler_list=None) -> list of dicts
+///
+/// The cameras of a COLMAP model directory (text or binary), a Metashape XML or a Bundler `.out`
+/// (with its list file): per camera `image_name`, `width`, `height`, `model` (COLMAP name),
+/// `params`, `rotation` (3×3 `cam_from_world`), `translation` and `center` (world), exactly as
+/// `fruitcloud project` reads them. Metashape/Bundler cameras without a size in the file are
+/// skipped (they need the photos' sizes: `fruitcloud project` takes them from the masks).
+#[pyfunction]
+#[pyo3(signature = (path, bundler_list=None))]
+fn read_cameras<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    bundler_list: Option<PathBuf>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let set = py.allow_threads(|| {
+        project::camera::read(&path, bundler_list.as_deref(), &|_: &str| None).map_err(project_err)
+    })?;
+    set.cameras
+        .iter()
+        .map(|c| {
+            let d = PyDict::new(py);
+            d.set_item("image_name", &c.image_name)?;
+            d.set_item("width", c.width)?;
+            d.set_item("height", c.height)?;
+            d.set_item("model", c.intrinsics.model.name())?;
+            d.set_item("params", c.intrinsics.params.clone())?;
+            d.set_item(
+                "rotation",
+                c.rotation_matrix()
+                    .iter()
+                    .map(|r| r.to_vec())
+                    .collect::<Vec<_>>(),
+            )?;
+            let t = c.camera_from_world.translation.vector;
+            d.set_item("translation", vec![t[0], t[1], t[2]])?;
+            d.set_item("center", c.center().to_vec())?;
+            Ok(d)
+        })
+        .collect()
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FormatError", m.py().get_type::<FormatError>())?;
@@ -1004,6 +1045,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(stitch_tiles, m)?)?;
     m.add_function(wrap_pyfunction!(write_mask, m)?)?;
     m.add_function(wrap_pyfunction!(read_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(read_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     Ok(())
 }

@@ -21,6 +21,7 @@ from ._native import (
     FormatError,
     dbscan,
     kmeans,
+    read_cameras,
     read_cloud,
     read_mask,
     statistical_outlier_removal,
@@ -45,6 +46,7 @@ __all__ = [
     "default_config",
     "simulate",
     "read_mask",
+    "read_cameras",
     "write_mask",
     "version",
 ]
