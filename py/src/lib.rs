@@ -999,6 +999,12 @@ fn read_cameras<'py>(
     path: PathBuf,
     bundler_list: Option<PathBuf>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    if !path.exists() {
+        return Err(pyo3::exceptions::PyFileNotFoundError::new_err(format!(
+            "{}: no such camera file or model directory",
+            path.display()
+        )));
+    }
     let set = py.allow_threads(|| {
         project::camera::read(&path, bundler_list.as_deref(), &|_: &str| None).map_err(project_err)
     })?;
