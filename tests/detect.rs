@@ -2,6 +2,8 @@
 //! cloud out, metrics against ground truth, byte-identical results with 1 and 2 threads, the
 //! P5 path with trained models, and clear errors on bad input.
 
+mod support;
+
 use pointcloud::{Frame, GtFruit, PointCloud};
 use std::path::Path;
 use std::process::Command;
@@ -130,25 +132,8 @@ fn detect_writes_detections_cloud_and_metrics() {
     ]));
     assert_eq!(v["provenance"], "lidar:p4-m2+fp-thresholds");
     let m = &v["metrics"];
-    for k in [
-        "dr",
-        "recall",
-        "precision",
-        "fpr",
-        "mdr",
-        "f1",
-        "tp",
-        "fp",
-        "md",
-        "detections",
-        "fruits",
-        "success_l",
-        "fdr_l",
-        "success_id",
-        "fdr_id",
-    ] {
-        assert!(m.get(k).is_some(), "metrics lacks {k}: {m}");
-    }
+    support::assert_has_keys(m, support::METRIC_KEYS);
+    support::assert_has_keys(m, support::P4_METRIC_KEYS);
     assert_eq!(m["fruits"], 40);
     assert!(m["recall"].as_f64().unwrap() > 0.8, "{m}");
     assert!(m["precision"].as_f64().unwrap() > 0.8, "{m}");

@@ -107,25 +107,8 @@ fn eval_scores_detections_against_annotations_and_field_count() {
     ]);
     let v = json_of(&out);
     let m = &v["metrics"];
-    for key in [
-        "dr",
-        "recall",
-        "precision",
-        "fpr",
-        "mdr",
-        "f1",
-        "tp",
-        "fp",
-        "md",
-        "detections",
-        "fruits",
-        "success_l",
-        "fdr_l",
-        "success_id",
-        "fdr_id",
-    ] {
-        assert!(m.get(key).is_some(), "metrics.{key} missing: {m}");
-    }
+    support::assert_has_keys(m, support::METRIC_KEYS);
+    support::assert_has_keys(m, support::P4_METRIC_KEYS);
     assert_eq!(v["mode"], "points");
     // a: TP; b: TP (20 pts) + MD (10 pts); leaf: FP; c: missed.
     assert_eq!(

@@ -3,6 +3,8 @@
 //! the real formats (COLMAP text and binary, Metashape XML, Bundler .out, 8/16-bit label PNGs with
 //! sidecar scores, PLY cloud, GRAP annotation TXT ground truth).
 
+mod support;
+
 use pointcloud::PointCloud;
 use project::camera::{CameraSet, bundler, colmap, metashape};
 use project::mask::write_png;
@@ -163,21 +165,7 @@ fn detections_json_schema_and_gt_metrics() {
     }
     // The metrics have the keys of `fruitcloud detect`; perfect masks find every fruit once.
     let m = &v["metrics"];
-    for key in [
-        "dr",
-        "recall",
-        "precision",
-        "fpr",
-        "mdr",
-        "f1",
-        "tp",
-        "fp",
-        "md",
-        "detections",
-        "fruits",
-    ] {
-        assert!(m.get(key).is_some(), "metrics lack {key}: {m}");
-    }
+    support::assert_has_keys(m, support::METRIC_KEYS);
     assert_eq!(m["fruits"], s.spheres.len() as u64);
     assert_eq!(m["tp"], s.spheres.len() as u64);
     assert_eq!((m["fp"].as_u64(), m["md"].as_u64()), (Some(0), Some(0)));

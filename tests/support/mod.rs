@@ -74,3 +74,28 @@ pub fn run_python(py: &Path, script: &str, args: &[&str]) -> String {
     );
     String::from_utf8(out.stdout).expect("utf-8 stdout")
 }
+
+/// The `metrics` keys of `fruitcloud detect --gt` and `fruitcloud project --gt` (issue contract).
+pub const METRIC_KEYS: &[&str] = &[
+    "dr",
+    "recall",
+    "precision",
+    "fpr",
+    "mdr",
+    "f1",
+    "tp",
+    "fp",
+    "md",
+    "detections",
+    "fruits",
+];
+
+/// The P4 keys `fruitcloud detect` and `eval` add to [`METRIC_KEYS`].
+pub const P4_METRIC_KEYS: &[&str] = &["success_l", "fdr_l", "success_id", "fdr_id"];
+
+/// Asserts that a `metrics` JSON object has every key of `keys`.
+pub fn assert_has_keys(m: &serde_json::Value, keys: &[&str]) {
+    for key in keys {
+        assert!(m.get(key).is_some(), "metrics lack {key}: {m}");
+    }
+}
