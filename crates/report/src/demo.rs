@@ -230,7 +230,7 @@ pub fn run_demo(cfg: &DemoConfig, out_dir: &Path, progress: &dyn Fn(&str)) -> Re
     // 6. Evaluate.
     progress("evaluate");
     let gt_dir = sim_dir.join("gt/annotations");
-    let annotated = run::read_tree_annotations(&gt_dir)?;
+    let annotated = pointcloud::gt::read_annotations_by_folder(&gt_dir)?;
     let gt: Vec<GtFruit> = annotated.iter().map(|(_, g)| g.clone()).collect();
     let field_path = sim_dir.join("gt/field_counts.csv");
     let field = FieldCounts::read(&field_path)?;

@@ -428,13 +428,6 @@ pub fn json_number(v: &serde_json::Value, keys: &[&str]) -> Option<f64> {
     })
 }
 
-/// The annotations of a GRAP ground-truth folder and its sub-folders (one per tree), in sorted
-/// path order. Returns `(tree, fruit)` pairs; the tree is the sub-folder's name (empty for files
-/// at the top).
-pub fn read_tree_annotations(dir: &Path) -> Result<Vec<(String, pointcloud::GtFruit)>> {
-    Ok(pointcloud::gt::read_annotations_by_folder(dir)?)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
