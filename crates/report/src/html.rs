@@ -108,12 +108,7 @@ impl RunData {
         })?
         .unwrap_or_default();
         let gt = match manifest.as_ref().and_then(|x| x.inputs.gt_dir.as_ref()) {
-            Some(g) if dir.join(g).exists() => {
-                pointcloud::gt::read_annotations_by_folder(&dir.join(g))?
-                    .into_iter()
-                    .map(|(_, f)| f)
-                    .collect()
-            }
+            Some(g) if dir.join(g).exists() => pointcloud::gt::read_annotations(&dir.join(g))?,
             Some(g) => {
                 m.push(g.clone());
                 Vec::new()
