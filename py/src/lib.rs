@@ -502,8 +502,9 @@ fn default_config(stage: &str) -> PyResult<String> {
         "decode" => to_json(&pcap_velodyne::DecodeConfig::default()),
         "georef" => to_json(&georef::GeorefConfig::default()),
         "project" => to_json(&project::multiview::ProjectConfig::default()),
+        "simulate" => to_json(&sim::SimConfig::default()),
         other => Err(PyValueError::new_err(format!(
-            "no stage {other:?}; stages: decode, georef, project, detect, eval, sor, dbscan"
+            "no stage {other:?}; stages: decode, georef, project, detect, eval, sor, dbscan, simulate"
         ))),
     }
 }
@@ -541,23 +542,36 @@ fn decode_columns(
     path: &std::path::Path,
     cfg: &pcap_velodyne::DecodeConfig,
 ) -> Result<(DecodeColumns, pcap_velodyne::DecodeSummary), pcap_velodyne::Error> {
-    let mut scans = pcap_velodyne::Scans::open(path, cfg)?;
-    let mut c = DecodeColumns::default();
-    for scan in &mut scans {
-        for p in &scan?.points {
-            c.x.push(p.xyz[0]);
-            c.y.push(p.xyz[1]);
-            c.z.push(p.xyz[2]);
-            c.intensity.push(p.reflectivity);
-            c.laser_id.push(p.laser_id);
-            c.azimuth_deg.push(p.azimuth_deg);
-            c.distance_m.push(p.distance_m);
-            c.time_us.push(p.time_s * 1e6);
-            c.return_type.push(p.return_type);
-            c.frame.push(p.frame);
-        }
+    // The decoder's own columnar path (reserved, bulk-filled columns); the columns move into
+    // numpy as they are, only x/y/z are split and the time scaled in place.
+    let (pc, summary) = pcap_velodyne::decode_columns(path, cfg)?;
+    let n = pc.xyz.len();
+    let (mut x, mut y, mut z) = (
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+        Vec::with_capacity(n),
+    );
+    for p in &pc.xyz {
+        x.push(p[0]);
+        y.push(p[1]);
+        z.push(p[2]);
     }
-    let summary = scans.summary();
+    let mut time_us = pc.time_s;
+    for t in &mut time_us {
+        *t *= 1e6;
+    }
+    let c = DecodeColumns {
+        x,
+        y,
+        z,
+        intensity: pc.reflectivity,
+        laser_id: pc.laser_id,
+        azimuth_deg: pc.azimuth_deg,
+        distance_m: pc.distance_m,
+        time_us,
+        return_type: pc.return_type,
+        frame: pc.frame,
+    };
     Ok((c, summary))
 }
 
@@ -876,7 +890,148 @@ fn stitch_tiles<'py>(
     Ok((labels, out.scores))
 }
 
+/// write_mask(path, labels, scores) -> None
+///
+/// Writes an instance label image as an 8/16-bit grayscale PNG (8-bit when every label fits) and
+/// its `STEM.json` score sidecar, atomically — the mask directory layout `fruitcloud project
+/// --masks DIR` reads.
+#[pyfunction]
+fn write_mask(
+    py: Python<'_>,
+    path: PathBuf,
+    labels: &Bound<'_, PyAny>,
+    scores: &Bound<'_, PyDict>,
+) -> PyResult<()> {
+    let d = PyDict::new(py);
+    d.set_item("mask", (labels, scores))?;
+    let mut mm = memory_masks(&d)?;
+    let m = mm.masks.remove("mask").expect("inserted");
+    py.allow_threads(|| project::mask::write_png(&path, &m))
+        .map_err(project_err)
+}
+
+/// read_mask(path) -> (labels uint16 H×W, {id: score})
+///
+/// Reads an 8/16-bit grayscale label PNG and its `STEM.json` sidecar (scores) when present.
+#[pyfunction]
+fn read_mask<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+) -> PyResult<(
+    Bound<'py, numpy::PyArray2<u16>>,
+    std::collections::BTreeMap<u16, f64>,
+)> {
+    let m = py
+        .allow_threads(|| project::mask::read_png(&path))
+        .map_err(project_err)?;
+    let (w, h) = (m.width as usize, m.height as usize);
+    Ok((m.labels.into_pyarray(py).reshape([h, w])?, m.scores))
+}
+
+fn sim_err(e: sim::Error) -> PyErr {
+    match e {
+        sim::Error::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        sim::Error::Io { .. } => PyIOError::new_err(e.to_string()),
+        sim::Error::PointCloud(c) => cloud_err(c),
+        sim::Error::Velodyne(v) => pcap_err(v),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+/// simulate(out_dir, config_json=None, passes="h1-e,h1-w", pcap=True, mcap=True, truth_cloud=True)
+///   -> summary_json
+///
+/// The synthetic orchard row of `fruitcloud simulate` (`sim::output::simulate`): a virtual MTLS
+/// scans it pass by pass and the real formats are written under `out_dir` (lidar/PASS.pcap and
+/// .mcap, gnss/PASS.txt and .nmea, gt/annotations/TreeNN/*.txt, gt/field_counts.csv, truth/...).
+/// `config_json` overrides fields of `sim::SimConfig` (nested objects merge field by field).
+#[pyfunction]
+#[pyo3(signature = (out_dir, config_json=None, passes="h1-e,h1-w", pcap=true, mcap=true, truth_cloud=true))]
+fn simulate(
+    py: Python<'_>,
+    out_dir: PathBuf,
+    config_json: Option<&str>,
+    passes: &str,
+    pcap: bool,
+    mcap: bool,
+    truth_cloud: bool,
+) -> PyResult<String> {
+    let mut cfg = sim::SimConfig::default();
+    if let Some(j) = config_json {
+        let mut base =
+            serde_json::to_value(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let over: serde_json::Value = serde_json::from_str(j)
+            .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
+        merge_json(&mut base, over);
+        cfg = serde_json::from_value(base)
+            .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
+    }
+    let passes = sim::mtls::PassSpec::parse_list(passes).map_err(sim_err)?;
+    // `..Default` keeps this compiling as RunOptions grows (cameras, RGB-D).
+    #[allow(clippy::needless_update)]
+    let opts = sim::output::RunOptions {
+        passes,
+        pcap,
+        mcap,
+        truth_cloud,
+        ..sim::output::RunOptions::default()
+    };
+    let summary = py
+        .allow_threads(|| sim::output::simulate(&cfg, &opts, &out_dir, &|_, _, _| {}))
+        .map_err(sim_err)?;
+    to_json(&summary)
+}
+
 /// The native module.
+/// read_cameras(path, bundler_list=None) -> list of dicts
+///
+/// The cameras of a COLMAP model directory (text or binary), a Metashape XML or a Bundler `.out`
+/// (with its list file): per camera `image_name`, `width`, `height`, `model` (COLMAP name),
+/// `params`, `rotation` (3×3 `cam_from_world`), `translation` and `center` (world), exactly as
+/// `fruitcloud project` reads them. Metashape/Bundler cameras without a size in the file are
+/// skipped (they need the photos' sizes: `fruitcloud project` takes them from the masks).
+#[pyfunction]
+#[pyo3(signature = (path, bundler_list=None))]
+fn read_cameras<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    bundler_list: Option<PathBuf>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    if !path.exists() {
+        return Err(pyo3::exceptions::PyFileNotFoundError::new_err(format!(
+            "{}: no such camera file or model directory",
+            path.display()
+        )));
+    }
+    let set = py.allow_threads(|| {
+        project::camera::read(&path, bundler_list.as_deref(), &|_: &str| None).map_err(project_err)
+    })?;
+    set.cameras
+        .iter()
+        .map(|c| {
+            let d = PyDict::new(py);
+            d.set_item("image_name", &c.image_name)?;
+            d.set_item("width", c.width)?;
+            d.set_item("height", c.height)?;
+            d.set_item("model", c.intrinsics.model.name())?;
+            d.set_item("params", c.intrinsics.params.clone())?;
+            d.set_item(
+                "rotation",
+                c.rotation_matrix()
+                    .iter()
+                    .map(|r| r.to_vec())
+                    .collect::<Vec<_>>(),
+            )?;
+            let t = c.camera_from_world.translation.vector;
+            d.set_item("translation", vec![t[0], t[1], t[2]])?;
+            d.set_item("center", c.center().to_vec())?;
+            Ok(d)
+        })
+        .collect()
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FormatError", m.py().get_type::<FormatError>())?;
@@ -894,5 +1049,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(project_masks, m)?)?;
     m.add_function(wrap_pyfunction!(tile_grid, m)?)?;
     m.add_function(wrap_pyfunction!(stitch_tiles, m)?)?;
+    m.add_function(wrap_pyfunction!(write_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(read_mask, m)?)?;
+    m.add_function(wrap_pyfunction!(read_cameras, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
     Ok(())
 }
