@@ -94,7 +94,11 @@ fn convert_case(out_name: &str, min_bytes: u64) {
     pointcloud::io::write(&input, &big_cloud(n), None).unwrap();
     let dest = dir.path().join(out_name);
     let args = |d: &Path| -> Vec<std::ffi::OsString> {
-        vec!["convert".into(), input.clone().into(), d.as_os_str().to_owned()]
+        vec![
+            "convert".into(),
+            input.clone().into(),
+            d.as_os_str().to_owned(),
+        ]
     };
 
     // 1. No old file: after the kill the destination is absent (or complete).

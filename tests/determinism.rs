@@ -6,9 +6,11 @@
 //! What is normalised before comparing, and only that:
 //! - wall-clock timings: JSON keys named `seconds` (the `stages` of `run.json` and of the demo
 //!   summary, the summaries of decode/simulate/georef) are removed, and the `<section
-//!   id="timings">` of `report.html` is cut out;
+//!   id="timings">`, the "pipeline time" card and the `seconds` of the stage summaries shown
+//!   in `report.html` are cut out;
 //! - the run folder's own path (each run writes to its own folder, and summaries name their
-//!   files) is replaced by a placeholder.
+//!   files) is replaced by a placeholder. The folders share their last name (`…/t1/run`,
+//!   `…/t2/run`): the report shows it, and it is not normalised.
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -60,11 +62,11 @@ fn normalised(path: &Path, root: &Path) -> Vec<u8> {
         return bytes;
     };
     let mut text = text.replace(root.to_str().unwrap(), "<RUN>");
-    if ext == "json" {
-        if let Ok(mut v) = serde_json::from_str::<Value>(&text) {
-            strip_timings(&mut v);
-            return serde_json::to_vec_pretty(&v).unwrap();
-        }
+    if ext == "json"
+        && let Ok(mut v) = serde_json::from_str::<Value>(&text)
+    {
+        strip_timings(&mut v);
+        return serde_json::to_vec_pretty(&v).unwrap();
     }
     if ext == "html" {
         if let Some(a) = text.find("<section id=\"timings\">") {
@@ -73,6 +75,22 @@ fn normalised(path: &Path, root: &Path) -> Vec<u8> {
                 .map(|i| a + i + "</section>".len())
                 .unwrap_or(text.len());
             text.replace_range(a..b, "<section id=\"timings\">(timings removed)</section>");
+        }
+        let card = "</div><div class=\"k\">pipeline time</div>";
+        if let Some(end) = text.find(card) {
+            let start = text[..end].rfind('>').map_or(end, |i| i + 1);
+            text.replace_range(start..end, "(time removed)");
+        }
+        // The stage summaries section shows each summary's JSON, `seconds` included.
+        let key = "&quot;seconds&quot;: ";
+        let mut from = 0;
+        while let Some(i) = text[from..].find(key) {
+            let v = from + i + key.len();
+            let n = text[v..]
+                .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+                .unwrap_or(text.len() - v);
+            text.replace_range(v..v + n, "0");
+            from = v;
         }
     }
     text.into_bytes()
@@ -130,19 +148,33 @@ fn demo_run_folders_are_identical_across_runs_and_thread_counts() {
     let runs: Vec<(PathBuf, Vec<u8>)> = [("t1", "1"), ("t2", "2"), ("t2-again", "2")]
         .iter()
         .map(|(name, threads)| {
-            let out = tmp.path().join(name);
+            let out = tmp.path().join(name).join("run");
             let stdout = run(bin()
                 .args(["demo", "--json", "--threads", threads, "--out"])
                 .arg(&out));
             (out, stdout)
         })
         .collect();
-    for (other, label) in [(&runs[1], "--threads 1 vs 2"), (&runs[2], "two runs with --threads 2")] {
+    for (other, label) in [
+        (&runs[1], "--threads 1 vs 2"),
+        (&runs[2], "two runs with --threads 2"),
+    ] {
         assert_same_tree(&runs[0].0, &other.0, &format!("demo {label}"));
-        assert_same_json(&runs[0].1, &other.1, &runs[0].0, &other.0, &format!("demo {label}"));
+        assert_same_json(
+            &runs[0].1,
+            &other.1,
+            &runs[0].0,
+            &other.0,
+            &format!("demo {label}"),
+        );
     }
     // The normalisation removes only timings: the detections themselves are compared raw.
-    for f in ["detections.json", "detections.csv", "cloud.ply", "per_tree.csv"] {
+    for f in [
+        "detections.json",
+        "detections.csv",
+        "cloud.ply",
+        "per_tree.csv",
+    ] {
         assert_eq!(
             std::fs::read(runs[0].0.join(f)).unwrap(),
             std::fs::read(runs[1].0.join(f)).unwrap(),
@@ -178,7 +210,15 @@ fn simulate_decode_georef_detect_are_identical_with_1_and_2_threads() {
         .arg(&sim));
     same_with_1_and_2_threads(
         "simulate",
-        &["simulate", "--trees", "1", "--passes", "h1-e", "--out", "{OUT}/sim"],
+        &[
+            "simulate",
+            "--trees",
+            "1",
+            "--passes",
+            "h1-e",
+            "--out",
+            "{OUT}/sim",
+        ],
     );
     let pcap = sim.join("lidar/h1-e.pcap");
     let gnss = sim.join("gnss/h1-e.txt");
@@ -191,16 +231,42 @@ fn simulate_decode_georef_detect_are_identical_with_1_and_2_threads() {
     }
     same_with_1_and_2_threads(
         "georef",
-        &["georef", "--lidar", pcap, "--gnss", gnss, "--utm-zone", "31N", "-o", "{OUT}/row.ply"],
+        &[
+            "georef",
+            "--lidar",
+            pcap,
+            "--gnss",
+            gnss,
+            "--utm-zone",
+            "31N",
+            "-o",
+            "{OUT}/row.ply",
+        ],
     );
     let row = tmp.path().join("row.ply");
     run(bin()
-        .args(["georef", "--lidar", pcap, "--gnss", gnss, "--utm-zone", "31N", "-o"])
+        .args([
+            "georef",
+            "--lidar",
+            pcap,
+            "--gnss",
+            gnss,
+            "--utm-zone",
+            "31N",
+            "-o",
+        ])
         .arg(&row));
     let row = row.to_str().unwrap();
     let gt = sim.join("gt/annotations/Tree01");
     same_with_1_and_2_threads(
         "detect",
-        &["detect", row, "--gt", gt.to_str().unwrap(), "-o", "{OUT}/detections.json"],
+        &[
+            "detect",
+            row,
+            "--gt",
+            gt.to_str().unwrap(),
+            "-o",
+            "{OUT}/detections.json",
+        ],
     );
 }

@@ -110,7 +110,11 @@ fn packets(n: usize) -> Vec<(f64, [u8; DATA_PACKET_BYTES])> {
 
 /// A pcap of `pk` on `port`, with a $GPRMC position packet every 50 data packets, plus `extra`
 /// records `(port, payload)` after every 10th packet.
-fn pcap_with(pk: &[(f64, [u8; DATA_PACKET_BYTES])], port: u16, extra: &[(u16, Vec<u8>)]) -> Vec<u8> {
+fn pcap_with(
+    pk: &[(f64, [u8; DATA_PACKET_BYTES])],
+    port: u16,
+    extra: &[(u16, Vec<u8>)],
+) -> Vec<u8> {
     let mut w = PcapWriter::new(Vec::new()).unwrap();
     for (i, (t, p)) in pk.iter().enumerate() {
         if i % 50 == 0 {
@@ -267,7 +271,10 @@ fn capture_data_on_another_port() {
 #[test]
 fn capture_foreign_udp_and_wrong_sizes_are_skipped_and_counted() {
     let d = tempfile::tempdir().unwrap();
-    let extra = vec![(5353u16, vec![0u8; 100]), (DEFAULT_DATA_PORT, vec![0u8; 1000])];
+    let extra = vec![
+        (5353u16, vec![0u8; 100]),
+        (DEFAULT_DATA_PORT, vec![0u8; 1000]),
+    ];
     let p = d.path().join("mixed.pcap");
     std::fs::write(&p, pcap_with(&packets(300), DEFAULT_DATA_PORT, &extra)).unwrap();
     let o = decode_json(d.path(), &p);
@@ -313,8 +320,12 @@ fn capture_every_block_corrupt() {
 #[test]
 fn mcap_unknown_topic() {
     let d = tempfile::tempdir().unwrap();
-    let mut w = McapWriter::new(std::io::Cursor::new(Vec::new()), "/velodyne_packets", "/gnss/fix")
-        .unwrap();
+    let mut w = McapWriter::new(
+        std::io::Cursor::new(Vec::new()),
+        "/velodyne_packets",
+        "/gnss/fix",
+    )
+    .unwrap();
     let pk = packets(150);
     for c in pk.chunks(75) {
         w.write_scan(c[0].0, "velodyne", c).unwrap();
@@ -340,8 +351,12 @@ fn mcap_unknown_topic() {
 #[test]
 fn mcap_truncated() {
     let d = tempfile::tempdir().unwrap();
-    let mut w = McapWriter::new(std::io::Cursor::new(Vec::new()), "/velodyne_packets", "/gnss/fix")
-        .unwrap();
+    let mut w = McapWriter::new(
+        std::io::Cursor::new(Vec::new()),
+        "/velodyne_packets",
+        "/gnss/fix",
+    )
+    .unwrap();
     let pk = packets(150);
     for c in pk.chunks(75) {
         w.write_scan(c[0].0, "velodyne", c).unwrap();
@@ -349,13 +364,88 @@ fn mcap_truncated() {
     let full = w.finish().unwrap().into_inner();
     let p = d.path().join("cut.mcap");
     std::fs::write(&p, &full[..full.len() / 2]).unwrap();
-    let o = decode_json(d.path(), &p);
-    assert!(o.code == 0 || o.code == 1, "{}", o.stderr);
-    assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
-    if o.code == 1 {
-        o.fails_with(&["cut.mcap"]);
-        only_files(d.path(), &["cut.mcap"]);
-    }
+    // The first chunk now ends past the cut: refused from its header, before the reader
+    // buffers it.
+    decode_json(d.path(), &p).fails_with(&[
+        "cut.mcap, byte offset 53: expected a record (opcode 0x06) ending within the file of",
+        "found a declared length of",
+    ]);
+    only_files(d.path(), &["cut.mcap"]);
+}
+
+/// The fuzz input of fuzz/regressions/<target>/<name>.
+fn fuzz_input(target: &str, name: &str) -> Vec<u8> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/regressions")
+        .join(target)
+        .join(name);
+    std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// fuzz/regressions/capture_mcap/crash-5408f30a…: a record inside a zstd chunk declares
+/// 8.8e18 bytes; the reader aborted on the allocation. Now a bounded, named error.
+#[test]
+fn fuzz_capture_mcap_crash_5408f30a618501d7e8b7a06f192d5728fe8eef90() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("crash.mcap");
+    std::fs::write(
+        &p,
+        fuzz_input(
+            "capture_mcap",
+            "crash-5408f30a618501d7e8b7a06f192d5728fe8eef90",
+        ),
+    )
+    .unwrap();
+    decode_json(d.path(), &p).fails_with(&[
+        "crash.mcap, byte offset",
+        "expected a valid MCAP record, found a record (opcode 0x",
+        "over the limit of 16777216 bytes for this file",
+    ]);
+    only_files(d.path(), &["crash.mcap"]);
+}
+
+/// fuzz/regressions/gnss_navsatfix/crash-52dda782…: a top-level record declares 1.4e19 bytes;
+/// `mcap::MessageStream` aborted on the allocation. Now a bounded, named error.
+#[test]
+fn fuzz_gnss_navsatfix_crash_52dda78270603acb65d2dc4109ec70bbcd631a0f() {
+    let d = tempfile::tempdir().unwrap();
+    let lidar = timed_cloud(d.path());
+    let g = d.path().join("fix.mcap");
+    std::fs::write(
+        &g,
+        fuzz_input(
+            "gnss_navsatfix",
+            "crash-52dda78270603acb65d2dc4109ec70bbcd631a0f",
+        ),
+    )
+    .unwrap();
+    georef(d.path(), &lidar, &g, &["--gnss-format", "navsatfix"]).fails_with(&[
+        "fix.mcap, byte offset",
+        "expected a readable MCAP record, found a record (opcode 0x74) of ",
+        "bytes, over the limit of 16777216 bytes for a file of 1502 bytes",
+    ]);
+    assert!(!d.path().join("row.ply").exists());
+}
+
+/// fuzz/regressions/cloud_laz/timeout-cd7d3c58…: a 777-byte LAZ took 16 s in the reader.
+#[test]
+fn fuzz_cloud_laz_timeout_cd7d3c582925c155fda99b4643bdc77179a56c0a() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("slow.laz");
+    std::fs::write(
+        &p,
+        fuzz_input(
+            "cloud_laz",
+            "timeout-cd7d3c582925c155fda99b4643bdc77179a56c0a",
+        ),
+    )
+    .unwrap();
+    let t0 = std::time::Instant::now();
+    let o = fc(&["convert", s(&p), s(&d.path().join("out.ply"))]);
+    let secs = t0.elapsed().as_secs_f64();
+    o.fails_with(&["slow.laz"]);
+    assert!(secs < 2.0, "{secs:.1} s for 777 bytes");
+    only_files(d.path(), &["slow.laz"]);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -444,7 +534,12 @@ fn cloud_ply_binary_truncated() {
     let p = d.path().join("full.ply");
     pointcloud::io::write(&p, &small_cloud(1000), None).unwrap();
     let b = std::fs::read(&p).unwrap();
-    convert_fails("cut.ply", &b[..b.len() - 7], "out.las", &["cut.ply, byte offset", "expected", "truncated"]);
+    convert_fails(
+        "cut.ply",
+        &b[..b.len() - 7],
+        "out.las",
+        &["cut.ply, byte offset", "expected", "truncated"],
+    );
 }
 
 #[test]
@@ -453,7 +548,11 @@ fn cloud_ply_empty_file() {
         "empty.ply",
         b"",
         "out.las",
-        &["empty.ply, line 1", "expected the PLY magic line \"ply\"", "found an empty file"],
+        &[
+            "empty.ply, line 1",
+            "expected the PLY magic line \"ply\"",
+            "found an empty file",
+        ],
     );
 }
 
@@ -463,7 +562,11 @@ fn cloud_txt_non_numeric_field() {
         "bad.txt",
         b"1 2 3 4\n5 6 x 8\n",
         "out.las",
-        &["bad.txt, line 2", "expected a number in column 3", "found \"x\""],
+        &[
+            "bad.txt, line 2",
+            "expected a number in column 3",
+            "found \"x\"",
+        ],
     );
 }
 
@@ -473,7 +576,11 @@ fn cloud_txt_ragged_row() {
         "ragged.txt",
         b"1 2 3\n4 5\n",
         "out.las",
-        &["ragged.txt, line 2", "expected 3 fields per row (as in the first row)", "found 2 field(s)"],
+        &[
+            "ragged.txt, line 2",
+            "expected 3 fields per row (as in the first row)",
+            "found 2 field(s)",
+        ],
     );
 }
 
@@ -495,7 +602,11 @@ fn cloud_npy_garbage() {
         "bad.npy",
         b"garbage",
         "out.las",
-        &["bad.npy, byte offset 0", "expected the NPY magic", "found a file of 7 bytes"],
+        &[
+            "bad.npy, byte offset 0",
+            "expected the NPY magic",
+            "found a file of 7 bytes",
+        ],
     );
 }
 
@@ -505,7 +616,12 @@ fn cloud_npy_truncated_data() {
     let p = d.path().join("full.npy");
     pointcloud::io::write(&p, &small_cloud(100), None).unwrap();
     let b = std::fs::read(&p).unwrap();
-    convert_fails("cut.npy", &b[..b.len() - 8], "out.las", &["cut.npy", "expected"]);
+    convert_fails(
+        "cut.npy",
+        &b[..b.len() - 8],
+        "out.las",
+        &["cut.npy", "expected"],
+    );
 }
 
 #[test]
@@ -514,7 +630,11 @@ fn cloud_mat_garbage() {
         "bad.mat",
         b"garbage",
         "out.las",
-        &["bad.mat, byte offset 7", "expected a 128-byte MAT-file header", "found a file of 7 bytes"],
+        &[
+            "bad.mat, byte offset 7",
+            "expected a 128-byte MAT-file header",
+            "found a file of 7 bytes",
+        ],
     );
 }
 
@@ -524,7 +644,12 @@ fn cloud_mat_truncated() {
     let p = d.path().join("full.mat");
     pointcloud::io::write(&p, &small_cloud(100), None).unwrap();
     let b = std::fs::read(&p).unwrap();
-    convert_fails("cut.mat", &b[..b.len() - 100], "out.las", &["cut.mat, byte offset", "expected"]);
+    convert_fails(
+        "cut.mat",
+        &b[..b.len() - 100],
+        "out.las",
+        &["cut.mat, byte offset", "expected"],
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -537,7 +662,9 @@ fn timed_cloud(dir: &Path) -> PathBuf {
     let n = 400;
     let mut c = PointCloud::from_xyz(
         Frame::Sensor,
-        (0..n).map(|i| [1.0, 2.0 + (i % 7) as f32 * 0.1, 0.0]).collect(),
+        (0..n)
+            .map(|i| [1.0, 2.0 + (i % 7) as f32 * 0.1, 0.0])
+            .collect(),
     );
     c.time = Some((0..n).map(|i| T0 + 3.0 + i as f64 * 0.01).collect());
     c.time_reference = TimeReference::UnixUtc;
@@ -615,8 +742,11 @@ fn gnss_grap_txt_non_numeric_easting() {
     t[4] = t[4].replacen("300500.0000", "3005OO.0000", 1);
     let g = d.path().join("track.txt");
     std::fs::write(&g, t.join("\n") + "\n").unwrap();
-    georef(d.path(), &lidar, &g, &["--utm-zone", "31N"])
-        .fails_with(&["track.txt, line 5", "expected", "3005OO.0000"]);
+    georef(d.path(), &lidar, &g, &["--utm-zone", "31N"]).fails_with(&[
+        "track.txt, line 5",
+        "expected",
+        "3005OO.0000",
+    ]);
     only_files(d.path(), &["lidar.ply", "track.txt"]);
 }
 
@@ -671,10 +801,8 @@ fn gnss_not_utf8() {
     b[100] = 0xff;
     let g = d.path().join("track.txt");
     std::fs::write(&g, &b).unwrap();
-    georef(d.path(), &lidar, &g, &["--utm-zone", "31N"]).fails_with(&[
-        "track.txt, byte offset 100",
-        "expected UTF-8 text",
-    ]);
+    georef(d.path(), &lidar, &g, &["--utm-zone", "31N"])
+        .fails_with(&["track.txt, byte offset 100", "expected UTF-8 text"]);
     only_files(d.path(), &["lidar.ply", "track.txt"]);
 }
 
@@ -763,7 +891,11 @@ fn gnss_csv_without_position_columns() {
     let lidar = timed_cloud(d.path());
     let g = d.path().join("track.csv");
     std::fs::write(&g, "time,foo,bar\n1533111000.0,1,2\n").unwrap();
-    georef(d.path(), &lidar, &g, &["--utm-zone", "31N"]).fails_with(&["track.csv", "line 1", "expected"]);
+    georef(d.path(), &lidar, &g, &["--utm-zone", "31N"]).fails_with(&[
+        "track.csv",
+        "line 1",
+        "expected",
+    ]);
     only_files(d.path(), &["lidar.ply", "track.csv"]);
 }
 
@@ -834,13 +966,24 @@ impl PhotoSet {
     fn new() -> PhotoSet {
         let dir = tempfile::tempdir().unwrap();
         let d = dir.path();
-        let cams: Vec<Camera> = [("IMG_0001.jpg", [3.0, 0.0, 1.0]), ("IMG_0002.jpg", [0.0, 3.0, 1.0])]
-            .iter()
-            .map(|(n, eye)| {
-                Camera::look_at(*n, 64, 48, Intrinsics::pinhole(60.0, 60.0, 32.0, 24.0), *eye, [0.0, 0.0, 1.0], [0.0, 0.0, 1.0])
-                    .unwrap()
-            })
-            .collect();
+        let cams: Vec<Camera> = [
+            ("IMG_0001.jpg", [3.0, 0.0, 1.0]),
+            ("IMG_0002.jpg", [0.0, 3.0, 1.0]),
+        ]
+        .iter()
+        .map(|(n, eye)| {
+            Camera::look_at(
+                *n,
+                64,
+                48,
+                Intrinsics::pinhole(60.0, 60.0, 32.0, 24.0),
+                *eye,
+                [0.0, 0.0, 1.0],
+                [0.0, 0.0, 1.0],
+            )
+            .unwrap()
+        })
+        .collect();
         project::camera::colmap::write_text(
             &d.join("colmap"),
             &CameraSet {
@@ -853,15 +996,25 @@ impl PhotoSet {
         for c in &cams {
             let mut m = InstanceMask::new(64, 48);
             m.fill_polygon(&[26.0, 38.0, 38.0, 26.0], &[18.0, 18.0, 30.0, 30.0], 1);
-            project::mask::write_png(&d.join("masks").join(format!("{}.png", c.stem())), &m).unwrap();
+            project::mask::write_png(&d.join("masks").join(format!("{}.png", c.stem())), &m)
+                .unwrap();
         }
         let pts: Vec<[f64; 3]> = (0..400)
             .map(|i| {
                 let a = i as f64 * 0.7;
-                [0.04 * a.cos(), 0.04 * a.sin(), 1.0 + 0.04 * ((i % 20) as f64 / 10.0 - 1.0)]
+                [
+                    0.04 * a.cos(),
+                    0.04 * a.sin(),
+                    1.0 + 0.04 * ((i % 20) as f64 / 10.0 - 1.0),
+                ]
             })
             .collect();
-        pointcloud::io::write(&d.join("cloud.ply"), &PointCloud::from_positions(Frame::Local, &pts), None).unwrap();
+        pointcloud::io::write(
+            &d.join("cloud.ply"),
+            &PointCloud::from_positions(Frame::Local, &pts),
+            None,
+        )
+        .unwrap();
         PhotoSet { dir }
     }
     fn p(&self, rel: &str) -> PathBuf {
@@ -910,7 +1063,12 @@ fn colmap_image_with_unknown_camera() {
         .collect();
     std::fs::write(ps.p("colmap/images.txt"), fixed.join("\n") + "\n").unwrap();
     let o = ps.project("colmap", "masks");
-    o.fails_with(&["images.txt", "line", "9"]);
+    // A cross-reference between two files: the message names the file, the image and the id
+    // (no single line is at fault).
+    o.fails_with(&[
+        "images.txt: expected image 1 (IMG_0001.jpg) to use a camera id listed in the cameras file",
+        "found camera id 9",
+    ]);
     assert!(!ps.p("dets.json").exists());
 }
 
@@ -918,10 +1076,11 @@ fn colmap_image_with_unknown_camera() {
 fn colmap_text_non_numeric_parameter() {
     let ps = PhotoSet::new();
     let cams = std::fs::read_to_string(ps.p("colmap/cameras.txt")).unwrap();
-    let bad = cams.replacen(" 60 ", " sixty ", 1);
+    let bad = cams.replacen(" 60.0 ", " sixty ", 1);
     assert_ne!(bad, cams);
     std::fs::write(ps.p("colmap/cameras.txt"), bad).unwrap();
-    ps.project("colmap", "masks").fails_with(&["cameras.txt, line", "expected", "sixty"]);
+    ps.project("colmap", "masks")
+        .fails_with(&["cameras.txt, line", "expected", "sixty"]);
     assert!(!ps.p("dets.json").exists());
 }
 
@@ -932,24 +1091,35 @@ fn colmap_binary_truncated() {
     project::camera::colmap::write_binary(&ps.p("bin"), &set).unwrap();
     let b = std::fs::read(ps.p("bin/images.bin")).unwrap();
     std::fs::write(ps.p("bin/images.bin"), &b[..b.len() - 10]).unwrap();
-    ps.project("bin", "masks").fails_with(&["images.bin, byte offset", "expected"]);
+    ps.project("bin", "masks")
+        .fails_with(&["images.bin, byte offset", "expected"]);
     assert!(!ps.p("dets.json").exists());
 }
 
 #[test]
 fn metashape_xml_malformed() {
     let ps = PhotoSet::new();
-    std::fs::write(ps.p("cams.xml"), "<document><chunk><sensors><sensor id=\"0\"></chunk>").unwrap();
-    ps.project("cams.xml", "masks").fails_with(&["cams.xml", "expected"]);
+    std::fs::write(
+        ps.p("cams.xml"),
+        "<document><chunk><sensors><sensor id=\"0\"></chunk>",
+    )
+    .unwrap();
+    ps.project("cams.xml", "masks")
+        .fails_with(&["cams.xml", "expected"]);
     assert!(!ps.p("dets.json").exists());
 }
 
 #[test]
 fn bundler_out_truncated() {
     let ps = PhotoSet::new();
-    std::fs::write(ps.p("bundle.out"), "# Bundle file v0.3\n2 0\n500 0 0\n1 0 0\n").unwrap();
+    std::fs::write(
+        ps.p("bundle.out"),
+        "# Bundle file v0.3\n2 0\n500 0 0\n1 0 0\n",
+    )
+    .unwrap();
     std::fs::write(ps.p("list.txt"), "IMG_0001.jpg\nIMG_0002.jpg\n").unwrap();
-    ps.project("bundle.out", "masks").fails_with(&["bundle.out, line", "end of file"]);
+    ps.project("bundle.out", "masks")
+        .fails_with(&["bundle.out, line", "end of file"]);
     assert!(!ps.p("dets.json").exists());
 }
 
@@ -974,7 +1144,8 @@ fn coco_annotation_of_unknown_image() {
 fn coco_json_syntax_error() {
     let ps = PhotoSet::new();
     std::fs::write(ps.p("coco.json"), "{\"images\": [1, 2,\n").unwrap();
-    ps.project("colmap", "coco.json").fails_with(&["coco.json, line", "expected JSON"]);
+    ps.project("colmap", "coco.json")
+        .fails_with(&["coco.json, line", "expected JSON"]);
     assert!(!ps.p("dets.json").exists());
 }
 
@@ -986,7 +1157,8 @@ fn via_csv_bad_shape_json() {
         "filename,file_size,file_attributes,region_count,region_id,region_shape_attributes,region_attributes\nIMG_0001.jpg,1,{},1,0,\"{not json\",{}\n",
     )
     .unwrap();
-    ps.project("colmap", "via.csv").fails_with(&["via.csv, line 2", "expected JSON region_shape_attributes"]);
+    ps.project("colmap", "via.csv")
+        .fails_with(&["via.csv, line 2", "expected JSON region_shape_attributes"]);
     assert!(!ps.p("dets.json").exists());
 }
 
@@ -995,7 +1167,10 @@ fn label_png_in_colour() {
     let ps = PhotoSet::new();
     let img = image::RgbImage::from_pixel(64, 48, image::Rgb([10, 20, 30]));
     img.save(ps.p("masks/IMG_0001.png")).unwrap();
-    ps.project("colmap", "masks").fails_with(&["IMG_0001.png", "expected an 8- or 16-bit grayscale label image"]);
+    ps.project("colmap", "masks").fails_with(&[
+        "IMG_0001.png",
+        "expected an 8- or 16-bit grayscale label image",
+    ]);
     assert!(!ps.p("dets.json").exists());
 }
 
@@ -1012,8 +1187,22 @@ fn label_png_truncated() {
 fn label_png_of_the_wrong_size() {
     let ps = PhotoSet::new();
     project::mask::write_png(&ps.p("masks/IMG_0001.png"), &InstanceMask::new(32, 24)).unwrap();
-    ps.project("colmap", "masks").fails_with(&["IMG_0001", "32×24", "64×48"]);
-    assert!(!ps.p("dets.json").exists());
+    // One bad photo among many is skipped with its reason, not fatal: the run goes on with the
+    // other photos and lists the skip in the summary.
+    let o = ps.project("colmap", "masks");
+    o.succeeds();
+    assert!(
+        o.stderr.contains("1 photos used, 1 skipped")
+            && o.stderr.contains("skipped IMG_0001.jpg: ")
+            && o.stderr
+                .contains("IMG_0001.png: mask is 32×24 but its camera's image is 64×48"),
+        "{}",
+        o.stderr
+    );
+    let skipped = o.json()["skipped"].as_array().unwrap().clone();
+    assert_eq!(skipped.len(), 1, "{skipped:?}");
+    assert_eq!(skipped[0]["image"], "IMG_0001.jpg");
+    assert!(ps.p("dets.json").exists());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1024,7 +1213,11 @@ fn label_png_of_the_wrong_size() {
 fn usage_unknown_flag() {
     let o = fc(&["decode", "--bogus", "x.pcap"]);
     assert_eq!(o.code, 2, "{}", o.stderr);
-    assert!(o.stderr.contains("unexpected argument '--bogus'"), "{}", o.stderr);
+    assert!(
+        o.stderr.contains("unexpected argument '--bogus'"),
+        "{}",
+        o.stderr
+    );
 }
 
 #[test]
@@ -1032,8 +1225,15 @@ fn usage_threads_zero() {
     let d = tempfile::tempdir().unwrap();
     let p = d.path().join("a.pcap");
     std::fs::write(&p, pcap(10)).unwrap();
-    fc(&["decode", s(&p), "-o", s(&d.path().join("o.csv")), "--threads", "0"])
-        .fails_with(&["--threads must be at least 1"]);
+    fc(&[
+        "decode",
+        s(&p),
+        "-o",
+        s(&d.path().join("o.csv")),
+        "--threads",
+        "0",
+    ])
+    .fails_with(&["--threads must be at least 1"]);
     only_files(d.path(), &["a.pcap"]);
 }
 
@@ -1044,7 +1244,14 @@ fn config_unknown_key() {
     std::fs::write(&p, pcap(10)).unwrap();
     let cfg = d.path().join("c.toml");
     std::fs::write(&cfg, "[decode]\nmax_rnage_m = 10\n").unwrap();
-    fc(&["decode", s(&p), "-o", s(&d.path().join("o.csv")), "--config", s(&cfg)])
-        .fails_with(&["c.toml", "[decode]", "unknown field `max_rnage_m`"]);
+    fc(&[
+        "decode",
+        s(&p),
+        "-o",
+        s(&d.path().join("o.csv")),
+        "--config",
+        s(&cfg),
+    ])
+    .fails_with(&["c.toml", "[decode]", "unknown field `max_rnage_m`"]);
     only_files(d.path(), &["a.pcap", "c.toml"]);
 }

@@ -66,10 +66,11 @@ fn dbscan_brute(points: &[[f32; 3]], eps: f64, min_samples: usize) -> (Vec<bool>
         next += 1;
     }
     for i in 0..n {
-        if !core[i] && finite(i) {
-            if let Some(j) = (0..n).find(|&j| core[j] && near(i, j)) {
-                labels[i] = labels[j];
-            }
+        if !core[i]
+            && finite(i)
+            && let Some(j) = (0..n).find(|&j| core[j] && near(i, j))
+        {
+            labels[i] = labels[j];
         }
     }
     (core, labels)
@@ -79,7 +80,16 @@ fn dbscan_brute(points: &[[f32; 3]], eps: f64, min_samples: usize) -> (Vec<bool>
 /// and duplicates) some of the time.
 fn blob_cloud() -> impl Strategy<Value = (Vec<[f32; 3]>, f64, usize)> {
     (
-        prop::collection::vec((0u8..4, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, any::<bool>()), 0..120),
+        prop::collection::vec(
+            (
+                0u8..4,
+                -1.0f32..1.0,
+                -1.0f32..1.0,
+                -1.0f32..1.0,
+                any::<bool>(),
+            ),
+            0..120,
+        ),
         0.05f64..0.6,
         1usize..8,
     )
@@ -192,7 +202,8 @@ proptest! {
         for i in 0..3 {
             for j in 0..3 {
                 let dot: f64 = (0..3).map(|k| r[k][i] * r[k][j]).sum();
-                prop_assert!((dot - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+                let id = if i == j { 1.0 } else { 0.0 };
+                prop_assert!((dot - id).abs() < 1e-12, "R^T R [{}][{}]", i, j);
             }
         }
         let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
@@ -248,7 +259,14 @@ proptest! {
 // ---------------------------------------------------------------------------------------------
 
 fn intrinsics() -> impl Strategy<Value = Intrinsics> {
-    (0usize..5, 40.0f64..120.0, 0.9f64..1.1, -3.0f64..3.0, -3.0f64..3.0, prop::array::uniform4(-0.05f64..0.05))
+    (
+        0usize..5,
+        40.0f64..120.0,
+        0.9f64..1.1,
+        -3.0f64..3.0,
+        -3.0f64..3.0,
+        prop::array::uniform4(-0.05f64..0.05),
+    )
         .prop_map(|(m, f, aspect, dcx, dcy, d)| {
             let (cx, cy) = (32.0 + dcx, 24.0 + dcy);
             match m {
@@ -258,7 +276,16 @@ fn intrinsics() -> impl Strategy<Value = Intrinsics> {
                 3 => Intrinsics::new(CameraModel::Radial, vec![f, cx, cy, d[0], d[1] * 0.2]),
                 _ => Intrinsics::new(
                     CameraModel::OpenCv,
-                    vec![f, f * aspect, cx, cy, d[0], d[1] * 0.2, d[2] * 0.02, d[3] * 0.02],
+                    vec![
+                        f,
+                        f * aspect,
+                        cx,
+                        cy,
+                        d[0],
+                        d[1] * 0.2,
+                        d[2] * 0.02,
+                        d[3] * 0.02,
+                    ],
                 ),
             }
             .expect("valid intrinsics")
@@ -324,11 +351,18 @@ fn tiled_photo() -> impl Strategy<Value = (InstanceMask, TilingConfig)> {
         1u32..4,
         0u32..6,
         0u32..6,
-        prop::collection::vec((0.0f64..1.0, 0.0f64..1.0, 1u32..25, 1u32..25, 0.0f64..1.0), 0..12),
+        prop::collection::vec(
+            (0.0f64..1.0, 0.0f64..1.0, 1u32..25, 1u32..25, 0.0f64..1.0),
+            0..12,
+        ),
     )
         .prop_map(|(w, h, nx, ny, ex, ey, rects)| {
             let size = |n: u32, extra: u32, full: u32| {
-                if n == 1 { full } else { (full + 2 * n).div_ceil(n).saturating_add(extra).min(full) }
+                if n == 1 {
+                    full
+                } else {
+                    (full + 2 * n).div_ceil(n).saturating_add(extra).min(full)
+                }
             };
             let cfg = TilingConfig {
                 tile_width: size(nx, ex, w),
@@ -411,16 +445,41 @@ fn random_cloud() -> impl Strategy<Value = PointCloud> {
             1..40,
         ),
         any::<bool>(),
-        (any::<bool>(), any::<bool>(), any::<bool>(), any::<bool>(), any::<bool>()),
+        (
+            any::<bool>(),
+            any::<bool>(),
+            any::<bool>(),
+            any::<bool>(),
+            any::<bool>(),
+        ),
     )
         .prop_map(|(rows, geo, (reflectance, rgb, time, ids, extra))| {
-            let cols = Columns { reflectance, rgb, time, ids, extra };
+            let cols = Columns {
+                reflectance,
+                rgb,
+                time,
+                ids,
+                extra,
+            };
             let n = rows.len();
             let positions: Vec<[f64; 3]> = rows
                 .iter()
-                .map(|r| if geo { [300_000.0 + r.0[0], 4_600_000.0 + r.0[1], 200.0 + r.0[2]] } else { r.0 })
+                .map(|r| {
+                    if geo {
+                        [300_000.0 + r.0[0], 4_600_000.0 + r.0[1], 200.0 + r.0[2]]
+                    } else {
+                        r.0
+                    }
+                })
                 .collect();
-            let frame = if geo { Frame::Utm { zone: 31, north: true } } else { Frame::Local };
+            let frame = if geo {
+                Frame::Utm {
+                    zone: 31,
+                    north: true,
+                }
+            } else {
+                Frame::Local
+            };
             let mut c = PointCloud::from_positions(frame, &positions);
             if cols.reflectance {
                 c.reflectance = Some(rows.iter().map(|r| r.1).collect());
@@ -430,7 +489,12 @@ fn random_cloud() -> impl Strategy<Value = PointCloud> {
             }
             if cols.time {
                 c.time_reference = TimeReference::UnixUtc;
-                c.time = Some(rows.iter().enumerate().map(|(i, r)| 1.533e9 + i as f64 * 1e-3 + r.3).collect());
+                c.time = Some(
+                    rows.iter()
+                        .enumerate()
+                        .map(|(i, r)| 1.533e9 + i as f64 * 1e-3 + r.3)
+                        .collect(),
+                );
             }
             if cols.ids {
                 c.laser_id = Some(rows.iter().map(|r| r.4.0 % 32).collect());
@@ -441,7 +505,10 @@ fn random_cloud() -> impl Strategy<Value = PointCloud> {
                 c.label = Some(rows.iter().map(|r| r.4.5.rem_euclid(20) - 3).collect());
             }
             if cols.extra {
-                c.extra.push(ExtraColumn { name: "range_m".into(), values: rows.iter().map(|r| r.5).collect() });
+                c.extra.push(ExtraColumn {
+                    name: "range_m".into(),
+                    values: rows.iter().map(|r| r.5).collect(),
+                });
             }
             assert_eq!(c.len(), n);
             c
@@ -455,7 +522,14 @@ fn same(a: &PointCloud, b: &PointCloud, tol: f64) -> Result<(), TestCaseError> {
     for i in 0..a.len() {
         let (p, q) = (a.position(i), b.position(i));
         for k in 0..3 {
-            prop_assert!((p[k] - q[k]).abs() <= tol, "point {} axis {}: {} vs {}", i, k, p[k], q[k]);
+            prop_assert!(
+                (p[k] - q[k]).abs() <= tol,
+                "point {} axis {}: {} vs {}",
+                i,
+                k,
+                p[k],
+                q[k]
+            );
         }
     }
     prop_assert_eq!(&a.reflectance, &b.reflectance);
@@ -471,12 +545,21 @@ fn same(a: &PointCloud, b: &PointCloud, tol: f64) -> Result<(), TestCaseError> {
     Ok(())
 }
 
-fn round_trip(cloud: &PointCloud, name: &str, format: Format, options: &WriteOptions) -> PointCloud {
+fn round_trip(
+    cloud: &PointCloud,
+    name: &str,
+    format: Format,
+    options: &WriteOptions,
+) -> PointCloud {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join(name);
     pointcloud::io::write_with_options(&p, cloud, Some(format), options).unwrap();
     let back = pointcloud::io::read(&p, Some(format)).unwrap();
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "no temp file left beside {name}");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "no temp file left beside {name}"
+    );
     back
 }
 
@@ -515,7 +598,9 @@ proptest! {
         let options = WriteOptions { txt_header: true, ..Default::default() };
         for name in ["c.txt", "c.csv"] {
             let back = round_trip(&cloud, name, Format::Txt, &options);
-            same(&cloud, &back, 0.5e-4 + 1e-6)?;
+            // Rounding to 4 decimals (≤ 0.5e-4 m), then the reader's f32 offset from its own
+            // origin (≤ half an f32 ulp at 100 m, 3.8e-6 m): one ulp of slack.
+            same(&cloud, &back, 0.5e-4 + 7.7e-6)?;
         }
     }
 
