@@ -93,39 +93,127 @@ pub fn decode(data: &[u8]) -> std::result::Result<NavSatFix, (usize, String)> {
     })
 }
 
+/// Largest ratio of a record inside a compressed chunk to the file's length accepted, as in
+/// `pcap_velodyne::container::mcap` (a bound on what a hostile header can make the reader
+/// allocate).
+const MAX_MCAP_COMPRESSION_RATIO: u64 = 64;
+/// The record length limit for small files [bytes].
+const MIN_MCAP_RECORD_LIMIT_BYTES: u64 = 16 << 20;
+/// The record length limit never exceeds this [bytes].
+const MAX_MCAP_RECORD_LIMIT_BYTES: u64 = 1 << 30;
+/// Most bytes handed to the reader at once [bytes].
+const READ_BLOCK_BYTES: usize = 1 << 20;
+
+/// One message of the file: channel id, log time [ns], CDR bytes.
+struct RawMessage {
+    channel_id: u16,
+    log_time: u64,
+    data: Vec<u8>,
+}
+
+/// Channels (topic, schema id, encoding), schemas (id → name) and messages of an MCAP file, read
+/// linearly with bounded allocations: the `mcap` sans-io reader gets a record length limit of
+/// `len × 64` clamped to [16 MiB, 1 GiB], and bytes in blocks of at most 1 MiB, so a record or
+/// chunk declaring more than the file can hold fails with an error instead of an allocation.
+type Channels = std::collections::HashMap<u16, (String, u16, String)>;
+type Schemas = std::collections::HashMap<u16, String>;
+
+fn read_mcap(path: &Path, bytes: &[u8]) -> Result<(Channels, Schemas, Vec<RawMessage>)> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let limit = (bytes.len() as u64)
+        .saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
+        .clamp(MIN_MCAP_RECORD_LIMIT_BYTES, MAX_MCAP_RECORD_LIMIT_BYTES);
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(usize::try_from(limit).unwrap_or(usize::MAX)),
+    );
+    let (mut channels, mut schemas, mut messages) = (Channels::new(), Schemas::new(), Vec::new());
+    let mut fed = 0usize;
+    while let Some(ev) = reader.next_event() {
+        let ev = ev.map_err(|e| {
+            let found = match e {
+                mcap::McapError::RecordTooLarge { opcode, len } => format!(
+                    "a record (opcode 0x{opcode:02x}) of {len} bytes, over the limit of {limit} bytes for a file of {} bytes",
+                    bytes.len()
+                ),
+                e => e.to_string(),
+            };
+            Error::binary(path, fed as u64, "a readable MCAP record", found)
+        })?;
+        match ev {
+            LinearReadEvent::ReadRequest(need) => {
+                let k = need.min(READ_BLOCK_BYTES).min(bytes.len() - fed);
+                reader.insert(k).copy_from_slice(&bytes[fed..fed + k]);
+                reader.notify_read(k);
+                fed += k;
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                let rec = mcap::parse_record(opcode, data).map_err(|e| {
+                    Error::binary(path, fed as u64, "a readable MCAP record", e.to_string())
+                })?;
+                match rec {
+                    mcap::records::Record::Schema { header, .. } => {
+                        schemas.insert(header.id, header.name);
+                    }
+                    mcap::records::Record::Channel(ch) => {
+                        channels.insert(ch.id, (ch.topic, ch.schema_id, ch.message_encoding));
+                    }
+                    mcap::records::Record::Message { header, data } => {
+                        if !channels.contains_key(&header.channel_id) {
+                            return Err(Error::binary(
+                                path,
+                                fed as u64,
+                                "a Channel record before its messages",
+                                format!("a message on unknown channel {}", header.channel_id),
+                            ));
+                        }
+                        messages.push(RawMessage {
+                            channel_id: header.channel_id,
+                            log_time: header.log_time,
+                            data: data.into_owned(),
+                        });
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    Ok((channels, schemas, messages))
+}
+
 /// Reads the NavSatFix messages of `topic` from the MCAP bytes of `path`.
 pub fn parse(path: &Path, bytes: &[u8], topic: &str, time: StampSource) -> Result<RawFixes> {
-    let stream = mcap::MessageStream::new(bytes)
-        .map_err(|e| Error::binary(path, 0, "an MCAP file", e.to_string()))?;
+    let (channels, schemas, stream) = read_mcap(path, bytes)?;
     let mut times = Vec::new();
     let mut pos = Vec::new();
     let mut lines = Vec::new();
     let (mut invalid, mut ignored) = (0usize, 0usize);
     let mut topics = std::collections::BTreeSet::new();
-    for (i, m) in stream.enumerate() {
-        let m = m.map_err(|e| Error::binary(path, 0, "a readable MCAP record", e.to_string()))?;
-        if m.channel.topic != topic {
-            topics.insert(m.channel.topic.clone());
+    for (i, m) in stream.iter().enumerate() {
+        let (ch_topic, schema_id, encoding) = &channels[&m.channel_id];
+        if ch_topic != topic {
+            topics.insert(ch_topic.clone());
             ignored += 1;
             continue;
         }
-        if let Some(s) = &m.channel.schema
-            && s.name != "sensor_msgs/msg/NavSatFix"
-            && s.name != "sensor_msgs/NavSatFix"
+        if let Some(name) = schemas.get(schema_id)
+            && name != "sensor_msgs/msg/NavSatFix"
+            && name != "sensor_msgs/NavSatFix"
         {
             return Err(Error::binary(
                 path,
                 0,
                 format!("topic {topic} of schema sensor_msgs/msg/NavSatFix"),
-                format!("schema {}", s.name),
+                format!("schema {name}"),
             ));
         }
-        if m.channel.message_encoding != "cdr" {
+        if encoding != "cdr" {
             return Err(Error::binary(
                 path,
                 0,
                 format!("topic {topic} in CDR encoding"),
-                format!("encoding {:?}", m.channel.message_encoding),
+                format!("encoding {encoding:?}"),
             ));
         }
         let fix = decode(&m.data).map_err(|(off, what)| {
@@ -219,5 +307,22 @@ mod tests {
             let (off, _) = decode(&m[..m.len() - 20]).unwrap_err();
             assert!(off > 20);
         }
+    }
+
+    /// fuzz/regressions/gnss_navsatfix/crash-52dda782…: a record declaring 1.4e19 bytes made
+    /// `mcap::MessageStream` abort on the allocation; now a format error naming the limit.
+    #[test]
+    fn crash_52dda78270603acb65d2dc4109ec70bbcd631a0f() {
+        let bytes = include_bytes!(
+            "../../../../fuzz/regressions/gnss_navsatfix/crash-52dda78270603acb65d2dc4109ec70bbcd631a0f"
+        );
+        let e = parse(Path::new("fix.mcap"), bytes, "/fix", StampSource::Header)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fix.mcap"), "{e}");
+        assert!(
+            e.contains("opcode 0x74") && e.contains("over the limit of 16777216 bytes"),
+            "{e}"
+        );
     }
 }

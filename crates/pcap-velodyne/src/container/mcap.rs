@@ -7,10 +7,18 @@
 //! the fields, each aligned to its size relative to the end of that header; strings are a u32
 //! length (including the NUL) and the bytes; sequences a u32 count. The file is read linearly
 //! (the `mcap` crate's sans-io reader), one chunk at a time.
+//!
+//! Bounded memory on hostile files: the reader allocates what record and chunk headers declare,
+//! so (1) reads are asked for in blocks of at most [`READ_BLOCK_BYTES`] (its buffer only grows
+//! with bytes that exist), (2) every top-level record is checked as its header streams past
+//! ([`RecordScan`]): it must end within the file, and a chunk's `uncompressed_size` may exceed
+//! its `compressed_size` by at most [`MAX_MCAP_COMPRESSION_RATIO`], and (3) the reader gets a
+//! record length limit of [`mcap_record_limit`] (file length × that ratio, clamped), which also
+//! bounds the records inside compressed chunks.
 
 use crate::error::{Error, Result};
 use crate::types::DATA_PACKET_BYTES;
-use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader};
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -97,6 +105,170 @@ impl<'a> Cdr<'a> {
     }
 }
 
+/// Largest ratio of a chunk's `uncompressed_size` to its `compressed_size` accepted (zstd and
+/// lz4 reach about 3× on Velodyne packets; 64× leaves room for sparse data).
+pub const MAX_MCAP_COMPRESSION_RATIO: u64 = 64;
+/// The record length limit for small files or files of unknown length [bytes].
+pub const MIN_MCAP_RECORD_LIMIT_BYTES: u64 = 16 << 20;
+/// The record length limit never exceeds this [bytes].
+pub const MAX_MCAP_RECORD_LIMIT_BYTES: u64 = 1 << 30;
+/// Most bytes asked from the source in one read [bytes].
+pub const READ_BLOCK_BYTES: usize = 1 << 20;
+
+/// The largest record (top-level, or inside a decompressed chunk) accepted in an MCAP file of
+/// `file_len` bytes: `file_len × MAX_MCAP_COMPRESSION_RATIO`, clamped to
+/// [`MIN_MCAP_RECORD_LIMIT_BYTES`, `MAX_MCAP_RECORD_LIMIT_BYTES`] (the maximum when the length
+/// is unknown).
+pub fn mcap_record_limit(file_len: Option<u64>) -> u64 {
+    file_len.map_or(MAX_MCAP_RECORD_LIMIT_BYTES, |n| {
+        n.saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
+            .clamp(MIN_MCAP_RECORD_LIMIT_BYTES, MAX_MCAP_RECORD_LIMIT_BYTES)
+    })
+}
+
+/// Follows the top-level records of an MCAP file through the bytes fed to the reader and checks
+/// each header before the reader acts on it (see the module docs).
+#[derive(Debug)]
+pub(crate) struct RecordScan {
+    file_len: Option<u64>,
+    limit: u64,
+    /// File offset of the next top-level record's opcode.
+    next: u64,
+    /// The head of that record collected so far (opcode, length, chunk header).
+    head: Vec<u8>,
+    /// The footer was seen: only the closing magic follows.
+    done: bool,
+}
+
+/// A hostile or damaged record header: `(offset, expected, found)`.
+pub(crate) type ScanError = (u64, String, String);
+
+impl RecordScan {
+    pub(crate) fn new(file_len: Option<u64>) -> Self {
+        RecordScan {
+            file_len,
+            limit: mcap_record_limit(file_len),
+            next: 8,
+            head: Vec::new(),
+            done: false,
+        }
+    }
+
+    /// Checks the record headers among `bytes`, which start at file offset `start` (bytes are
+    /// fed in file order).
+    pub(crate) fn feed(&mut self, start: u64, bytes: &[u8]) -> std::result::Result<(), ScanError> {
+        let end = start + bytes.len() as u64;
+        while !self.done {
+            let at = self.next + self.head.len() as u64;
+            if at < start || at >= end {
+                return Ok(());
+            }
+            let want = self.head_len();
+            let from = (at - start) as usize;
+            let k = (want - self.head.len()).min(bytes.len() - from);
+            self.head.extend_from_slice(&bytes[from..from + k]);
+            if self.head.len() == want && self.head_len() == want {
+                self.check()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Bytes of the head needed: 9 (opcode + length), for a chunk its header up to
+    /// `compressed_size` (9 + 32, then 9 + 40 + the compression name).
+    fn head_len(&self) -> usize {
+        if self.head.len() < 9 || self.head[0] != 0x06 {
+            return 9;
+        }
+        if self.head.len() < 9 + 32 {
+            return 9 + 32;
+        }
+        let cl = u32::from_le_bytes(self.head[37..41].try_into().expect("4 bytes")) as usize;
+        9 + 40 + cl.min(64)
+    }
+
+    fn check(&mut self) -> std::result::Result<(), ScanError> {
+        let (op, len) = (
+            self.head[0],
+            u64::from_le_bytes(self.head[1..9].try_into().expect("8 bytes")),
+        );
+        let at = self.next;
+        let body = at + 9;
+        if let Some(fl) = self.file_len
+            && len > fl.saturating_sub(body)
+        {
+            return Err((
+                at,
+                format!("a record (opcode 0x{op:02x}) ending within the file of {fl} bytes"),
+                format!(
+                    "a declared length of {len} bytes ({} bytes are left after its header)",
+                    fl.saturating_sub(body)
+                ),
+            ));
+        }
+        if op == 0x06 {
+            let h = &self.head[9..];
+            let u64_at = |o: usize| u64::from_le_bytes(h[o..o + 8].try_into().expect("8 bytes"));
+            let uncompressed = u64_at(16);
+            let cl = u32::from_le_bytes(h[28..32].try_into().expect("4 bytes")) as usize;
+            if cl > 64 || (40 + cl) as u64 > len {
+                return Err((
+                    body + 28,
+                    format!(
+                        "a chunk compression name of at most 64 bytes within the chunk of {len} bytes"
+                    ),
+                    format!("a name of {cl} bytes"),
+                ));
+            }
+            let compressed = u64_at(32 + cl);
+            let name = String::from_utf8_lossy(&h[32..32 + cl]).into_owned();
+            if compressed > len - 40 - cl as u64 {
+                return Err((
+                    body + 32 + cl as u64,
+                    format!(
+                        "a chunk compressed_size within the chunk's {} bytes of records",
+                        len - 40 - cl as u64
+                    ),
+                    format!("{compressed}"),
+                ));
+            }
+            let bound = if name.is_empty() {
+                compressed
+            } else {
+                compressed
+                    .saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
+                    .saturating_add(4096)
+                    .min(self.limit)
+            };
+            if uncompressed > bound {
+                return Err((
+                    body + 16,
+                    format!(
+                        "a chunk uncompressed_size of at most {bound} bytes ({compressed} {} bytes{})",
+                        if name.is_empty() {
+                            "uncompressed"
+                        } else {
+                            name.as_str()
+                        },
+                        if name.is_empty() {
+                            String::new()
+                        } else {
+                            format!(" × {MAX_MCAP_COMPRESSION_RATIO}")
+                        }
+                    ),
+                    format!("{uncompressed}"),
+                ));
+            }
+        }
+        if op == 0x02 {
+            self.done = true;
+        }
+        self.next = body.saturating_add(len);
+        self.head.clear();
+        Ok(())
+    }
+}
+
 /// A decoded `VelodyneScan` message: header stamp [s], frame id, and packets as
 /// `(stamp [s], byte range in the message)`.
 #[derive(Debug, Clone, PartialEq)]
@@ -161,15 +333,24 @@ pub struct McapSource<R> {
     pub other_topics: BTreeMap<String, u64>,
     done: bool,
     prefix: Vec<u8>,
+    scan: RecordScan,
 }
 
 impl<R: Read> McapSource<R> {
     /// Reads `topic` from an MCAP stream: `prefix` (bytes already read from the start of the
     /// file), then `r`.
     pub fn new(r: R, prefix: &[u8], path: &Path, topic: &str) -> Self {
+        let file_len = std::fs::metadata(path)
+            .ok()
+            .filter(|m| m.is_file())
+            .map(|m| m.len());
+        let scan = RecordScan::new(file_len);
+        let limit = usize::try_from(scan.limit).unwrap_or(usize::MAX);
         McapSource {
             r,
-            reader: LinearReader::new(),
+            reader: LinearReader::new_with_options(
+                LinearReaderOptions::default().with_record_length_limit(limit),
+            ),
             path: path.to_path_buf(),
             topic: topic.to_string(),
             schemas: HashMap::new(),
@@ -182,6 +363,7 @@ impl<R: Read> McapSource<R> {
             other_topics: BTreeMap::new(),
             done: false,
             prefix: prefix.to_vec(),
+            scan,
         }
     }
 
@@ -209,26 +391,35 @@ impl<R: Read> McapSource<R> {
     fn fill(&mut self) -> Result<()> {
         while let Some(ev) = self.reader.next_event() {
             let ev = ev.map_err(|e| {
-                Error::format(&self.path, self.fed, "a valid MCAP record", e.to_string())
+                let found = match e {
+                    mcap::McapError::RecordTooLarge { opcode, len } => format!(
+                        "a record (opcode 0x{opcode:02x}) of {len} bytes, over the limit of {} bytes for this file",
+                        self.scan.limit
+                    ),
+                    e => e.to_string(),
+                };
+                Error::format(&self.path, self.fed, "a valid MCAP record", found)
             })?;
             match ev {
                 LinearReadEvent::ReadRequest(need) => {
-                    let buf = self.reader.insert(need);
-                    if !self.prefix.is_empty() {
+                    let buf = self.reader.insert(need.min(READ_BLOCK_BYTES));
+                    let n = if !self.prefix.is_empty() {
                         let k = self.prefix.len().min(buf.len());
                         buf[..k].copy_from_slice(&self.prefix[..k]);
                         self.prefix.drain(..k);
-                        self.reader.notify_read(k);
-                        self.fed += k as u64;
-                        continue;
-                    }
-                    let n = loop {
-                        match self.r.read(buf) {
-                            Ok(n) => break n,
-                            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-                            Err(e) => return Err(Error::io(&self.path, e)),
+                        k
+                    } else {
+                        loop {
+                            match self.r.read(buf) {
+                                Ok(n) => break n,
+                                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                                Err(e) => return Err(Error::io(&self.path, e)),
+                            }
                         }
                     };
+                    if let Err((off, expected, found)) = self.scan.feed(self.fed, &buf[..n]) {
+                        return Err(Error::format(&self.path, off, expected, found));
+                    }
                     self.reader.notify_read(n);
                     self.fed += n as u64;
                 }
@@ -333,5 +524,115 @@ impl<R: Read> McapSource<R> {
             });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read_all(name: &str, bytes: &[u8]) -> Result<u64> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let mut src = McapSource::new(
+            std::fs::File::open(&p).unwrap(),
+            &[],
+            &p,
+            "/velodyne_packets",
+        );
+        let mut n = 0;
+        while src.next_packet()?.is_some() {
+            n += 1;
+        }
+        Ok(n)
+    }
+
+    /// fuzz/regressions/capture_mcap/crash-5408f30a…: a record inside a zstd chunk declaring
+    /// 8.8e18 bytes made the reader abort on the allocation; now a format error.
+    #[test]
+    fn crash_5408f30a618501d7e8b7a06f192d5728fe8eef90() {
+        let bytes = include_bytes!(
+            "../../../../fuzz/regressions/capture_mcap/crash-5408f30a618501d7e8b7a06f192d5728fe8eef90"
+        );
+        let e = read_all("bag.mcap", bytes).unwrap_err().to_string();
+        assert!(e.contains("bag.mcap"), "{e}");
+        assert!(e.contains("over the limit of 16777216 bytes"), "{e}");
+    }
+
+    fn record(op: u8, body: &[u8]) -> Vec<u8> {
+        let mut v = vec![op];
+        v.extend((body.len() as u64).to_le_bytes());
+        v.extend(body);
+        v
+    }
+
+    fn chunk(uncompressed: u64, compression: &str, compressed: &[u8]) -> Vec<u8> {
+        let mut b = Vec::new();
+        b.extend(0u64.to_le_bytes());
+        b.extend(0u64.to_le_bytes());
+        b.extend(uncompressed.to_le_bytes());
+        b.extend(0u32.to_le_bytes());
+        b.extend((compression.len() as u32).to_le_bytes());
+        b.extend(compression.as_bytes());
+        b.extend((compressed.len() as u64).to_le_bytes());
+        b.extend(compressed);
+        record(0x06, &b)
+    }
+
+    fn file(records: &[Vec<u8>]) -> Vec<u8> {
+        let mut f = mcap::MAGIC.to_vec();
+        f.extend(record(0x01, &[0, 0, 0, 0, 0, 0, 0, 0]));
+        for r in records {
+            f.extend(r);
+        }
+        f
+    }
+
+    #[test]
+    fn a_record_longer_than_the_file_is_refused_at_its_offset() {
+        let mut r = record(0x07, &[0; 16]);
+        r[1..9].copy_from_slice(&(1u64 << 40).to_le_bytes());
+        let e = read_all("long.mcap", &file(&[r])).unwrap_err().to_string();
+        assert!(e.contains("long.mcap, byte offset 25"), "{e}");
+        assert!(
+            e.contains("expected a record (opcode 0x07) ending within the file of 50 bytes"),
+            "{e}"
+        );
+        assert!(e.contains("1099511627776"), "{e}");
+    }
+
+    #[test]
+    fn a_chunk_claiming_an_impossible_compression_ratio_is_refused() {
+        let e = read_all("ratio.mcap", &file(&[chunk(1 << 30, "zstd", &[0; 100])]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ratio.mcap, byte offset 50"), "{e}");
+        assert!(
+            e.contains("uncompressed_size of at most 10496 bytes (100 zstd bytes × 64)"),
+            "{e}"
+        );
+        let e = read_all("plain.mcap", &file(&[chunk(101, "", &[0; 100])]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("at most 100 bytes (100 uncompressed bytes)"),
+            "{e}"
+        );
+        let e = read_all("name.mcap", &file(&[chunk(10, &"x".repeat(100), &[0; 10])]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("compression name of at most 64 bytes"), "{e}");
+    }
+
+    #[test]
+    fn the_record_limit_follows_the_file_length() {
+        assert_eq!(mcap_record_limit(Some(100)), MIN_MCAP_RECORD_LIMIT_BYTES);
+        assert_eq!(mcap_record_limit(Some(1 << 20)), 64 << 20);
+        assert_eq!(
+            mcap_record_limit(Some(1 << 40)),
+            MAX_MCAP_RECORD_LIMIT_BYTES
+        );
+        assert_eq!(mcap_record_limit(None), MAX_MCAP_RECORD_LIMIT_BYTES);
     }
 }
