@@ -336,6 +336,95 @@ fn check_header(path: &Path, flen: u64, b: &[u8]) -> Result<RawHeader> {
     })
 }
 
+/// Layers per LASzip v3 item type (the "layered" chunks of point formats 6–10): Point14 9,
+/// RGB14 1, RGBNIR14 2, Wavepacket14 1, Byte14 one per byte. `None` for v1/v2 items.
+fn laz_item_layers(item_type: u16, size: u16) -> Option<u64> {
+    match item_type {
+        10 => Some(9),
+        11 | 13 => Some(1),
+        12 => Some(2),
+        14 => Some(u64::from(size)),
+        _ => None,
+    }
+}
+
+/// Walks the layered (LASzip v3) chunks of a LAZ file before decoding: each chunk is the first
+/// point raw (`record_len` bytes), a u32 point count, one u32 size per layer and the layers.
+/// The `laz` crate allocates and zero-fills every declared layer size before reading it, so a
+/// hostile size (up to 4 GiB per layer) costs seconds and gigabytes; here every chunk's layers
+/// must fit in the bytes before the chunk table (or the end of the file).
+fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Result<()> {
+    let err = |off: u64, e: String, f: String| Error::format(path, Location::Offset(off), e, f);
+    if vlr.len() < 34 {
+        return Ok(()); // the las crate has refused it already
+    }
+    let n_items = usize::from(u16::from_le_bytes([vlr[32], vlr[33]]));
+    let mut layers = 0u64;
+    for k in 0..n_items {
+        let Some(it) = vlr.get(34 + 6 * k..40 + 6 * k) else {
+            return Ok(());
+        };
+        match laz_item_layers(
+            u16::from_le_bytes([it[0], it[1]]),
+            u16::from_le_bytes([it[2], it[3]]),
+        ) {
+            Some(l) => layers += l,
+            None => return Ok(()), // v1/v2 items: decoded as the bytes are read
+        }
+    }
+    if layers == 0 || raw.count == 0 {
+        return Ok(());
+    }
+    let mut f = open_file(path)?;
+    let mut word = [0u8; 8];
+    let start = raw.offset_to_points;
+    f.seek(SeekFrom::Start(start))
+        .map_err(|e| Error::io(path, e))?;
+    f.read_exact(&mut word).map_err(|e| Error::io(path, e))?;
+    let table = i64::from_le_bytes(word);
+    let end = if table > 0 && (table as u64) > start + 8 && (table as u64) <= flen {
+        table as u64
+    } else {
+        flen
+    };
+    let head = raw.record_len + 4 + 4 * layers;
+    let (mut pos, mut points, mut chunk) = (start + 8, 0u64, 0u64);
+    let mut buf = vec![0u8; (4 + 4 * layers) as usize];
+    while points < raw.count && pos < end {
+        if pos + head > end {
+            return Err(err(
+                pos,
+                format!(
+                    "the head of LAZ chunk {chunk} ({head} bytes: first point, count, {layers} layer sizes) before byte {end}"
+                ),
+                format!("{} bytes", end - pos),
+            ));
+        }
+        f.seek(SeekFrom::Start(pos + raw.record_len))
+            .map_err(|e| Error::io(path, e))?;
+        f.read_exact(&mut buf).map_err(|e| Error::io(path, e))?;
+        let n = u64::from(u32::from_le_bytes(buf[..4].try_into().expect("4 bytes")));
+        let sizes: u64 = buf[4..]
+            .chunks_exact(4)
+            .map(|b| u64::from(u32::from_le_bytes(b.try_into().expect("4 bytes"))))
+            .sum();
+        if pos + head + sizes > end {
+            return Err(err(
+                pos + raw.record_len + 4,
+                format!(
+                    "LAZ chunk {chunk}'s {layers} layers within the {} bytes before byte {end}",
+                    end - pos - head
+                ),
+                format!("layer sizes summing to {sizes} bytes (a corrupt chunk)"),
+            ));
+        }
+        points += n.max(1);
+        pos += head + sizes;
+        chunk += 1;
+    }
+    Ok(())
+}
+
 /// Where each extra bytes dimension goes.
 #[derive(Debug, Clone)]
 enum Target {
@@ -557,6 +646,12 @@ impl LasReader {
             header.transforms(),
         );
         let (reader, raw_src) = if raw.compressed {
+            if let Some(v) = header
+                .all_vlrs()
+                .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
+            {
+                check_laz_layers(path, flen, &raw, &v.data)?;
+            }
             (Some(reader), None)
         } else {
             drop(reader);
