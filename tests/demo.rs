@@ -149,3 +149,58 @@ fn demo_fills_the_run_folder_and_is_deterministic() {
         std::fs::read(c.join("detections.json")).unwrap()
     );
 }
+
+#[test]
+fn demo_photos_runs_the_multiview_path_on_the_rendered_photo_set() {
+    let tmp = tempfile::tempdir().unwrap();
+    // A small photo set keeps the test short: one tree, a quarter of the demo's resolution,
+    // three pitches per position.
+    let cfg = tmp.path().join("demo.toml");
+    std::fs::write(
+        &cfg,
+        "[demo.simulate.cameras]\nwidth = 320\nheight = 213\npitches_deg = [-10.0, 10.0, 30.0]\n",
+    )
+    .unwrap();
+    let cfg_s = cfg.to_str().unwrap();
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    let args = ["--photos", "--trees", "1", "--config", cfg_s];
+    let sa = demo(&a, &[&args[..], &["--threads", "1"]].concat());
+    let sb = demo(&b, &[&args[..], &["--threads", "2"]].concat());
+    for f in [
+        "sim/photos",
+        "sim/masks",
+        "sim/cameras/colmap/images.txt",
+        "sim/sfm/cloud.ply",
+        "photo_detections.json",
+        "project.json",
+    ] {
+        assert!(a.join(f).exists(), "{f} missing from the run folder");
+    }
+    let p = &sa["photos"];
+    assert_eq!(p["resolution"], serde_json::json!([320, 213]));
+    assert!(p["photos"].as_u64().unwrap() > 10, "{p}");
+    let n = p["detections"].as_u64().unwrap();
+    assert!(n > 0 && n <= p["before_fp"].as_u64().unwrap(), "{p}");
+    let m = &p["metrics"];
+    assert_eq!(m["detections"].as_u64(), Some(n));
+    // At this small resolution the path finds few fruit; the test checks that it runs and
+    // matches real fruit (the quality is measured on full photo sets in benches/project).
+    assert!(m["tp"].as_u64().unwrap() > 0, "{m}");
+    let dets = pointcloud::detection::read_json(&a.join("photo_detections.json")).unwrap();
+    assert_eq!(dets.len() as u64, n);
+    // The photo detections and metrics are the same with 1 thread or 2.
+    assert!(
+        std::fs::read(a.join("photo_detections.json")).unwrap()
+            == std::fs::read(b.join("photo_detections.json")).unwrap(),
+        "photo_detections.json differs between runs"
+    );
+    assert_eq!(sa["photos"], sb["photos"]);
+    // The report shows the photo metrics beside the LiDAR ones.
+    let html = std::fs::read_to_string(a.join("report.html")).unwrap();
+    assert!(
+        html.contains("photos (P7 multi-view)"),
+        "photo column in the report"
+    );
+    assert!(html.contains("project.json"));
+}

@@ -9,6 +9,13 @@
 //! leave-one-out regression over the trees (`cluster::yield_model`) → canopy geometry
 //! (`cluster::canopy`) and fruit/detection distributions (`cluster::distributions`) → report.
 //!
+//! With `photos` (`fruitcloud demo --photos`) the simulator also renders the photo set (photos,
+//! instance masks with segmenter errors, COLMAP/Metashape/Bundler cameras, the SfM-like cloud)
+//! and the multi-view path of P7 runs on those files: `project::camera::read` (COLMAP text) →
+//! `project::mask::open` → `project::multiview::project_masks` (the paper's defaults and the
+//! published 6-feature false-positive SVM) → evaluation against the same annotations; its
+//! detections go to `photo_detections.json` and its summary to `project.json`.
+//!
 //! Trees: a detection belongs to the tree whose span along the row holds its centroid; the
 //! spans are cut halfway between neighbouring trees' mean annotated-fruit positions along the
 //! row direction (`cluster::canopy::RowFrame`).
@@ -36,6 +43,8 @@ use std::time::Instant;
 pub struct DemoConfig {
     /// Passes to simulate and process, in merge order.
     pub passes: Vec<String>,
+    /// Also render the photo set and run the multi-view projection (P7) on it.
+    pub photos: bool,
     /// The simulated scene, scanner and GNSS.
     pub simulate: sim::SimConfig,
     /// Packet decoding.
@@ -52,6 +61,8 @@ pub struct DemoConfig {
     pub canopy: CanopyConfig,
     /// Distributions by height and depth.
     pub distributions: DistributionConfig,
+    /// The multi-view projection of the photo part (`photos`).
+    pub project: project::multiview::ProjectConfig,
     /// The report.
     pub report: crate::ReportOptions,
 }
@@ -60,6 +71,7 @@ impl Default for DemoConfig {
     fn default() -> Self {
         DemoConfig {
             passes: vec!["h1-e".into(), "h1-w".into()],
+            photos: false,
             simulate: sim::SimConfig::demo(),
             decode: pcap_velodyne::DecodeConfig::default(),
             georef: georef::GeorefConfig::default(),
@@ -68,6 +80,7 @@ impl Default for DemoConfig {
             yield_model: YieldConfig::default(),
             canopy: CanopyConfig::default(),
             distributions: DistributionConfig::default(),
+            project: project::multiview::ProjectConfig::default(),
             report: crate::ReportOptions::default(),
         }
     }
@@ -94,6 +107,8 @@ pub struct DemoSummary {
     pub metrics_field: Option<Metrics>,
     /// Per tree.
     pub per_tree: Vec<TreeRow>,
+    /// The multi-view (photo) part, with `photos`.
+    pub photos: Option<PhotoSummary>,
     /// Leave-one-out yield RMSE (fraction), when there were ≥ 3 trees.
     pub yield_rmse: Option<f64>,
     /// Per-stage wall times.
@@ -102,6 +117,23 @@ pub struct DemoSummary {
     pub report: PathBuf,
     /// What could not be computed, and why.
     pub notes: Vec<String>,
+}
+
+/// What the photo part of the demo did (`photos` in the demo's `--json` summary).
+#[derive(Debug, Clone, Serialize)]
+pub struct PhotoSummary {
+    /// Photos rendered.
+    pub photos: usize,
+    /// Their resolution [width, height].
+    pub resolution: [u32; 2],
+    /// Points of the SfM-like cloud.
+    pub sfm_points: usize,
+    /// 3D detections after the false-positive filter.
+    pub detections: usize,
+    /// Detections before the false-positive filter.
+    pub before_fp: usize,
+    /// Metrics of the final detections against the annotated fruit.
+    pub metrics: Metrics,
 }
 
 fn stage_err(stage: &str) -> impl Fn(&dyn std::fmt::Display) -> Error + '_ {
@@ -151,17 +183,42 @@ pub fn run_demo(cfg: &DemoConfig, out_dir: &Path, progress: &dyn Fn(&str)) -> Re
         truth_cloud: false,
     };
     let sim_dir = out_dir.join(run::SIM_DIR);
-    let sim_summary = sim::output::simulate(&cfg.simulate, &opts, &sim_dir, &|_, _, _| {})
-        .map_err(|e| stage_err("simulate")(&e))?;
+    let sensors = sim::output::Sensors {
+        cameras: cfg.photos,
+        rgbd: false,
+    };
+    let sim_summary = sim::output::simulate_with(
+        &cfg.simulate,
+        &opts,
+        sensors,
+        &sim_dir,
+        &|stage, done, n| {
+            if stage == "photos" {
+                progress(&format!("simulate: rendering photo {done}/{n}"));
+            }
+        },
+    )
+    .map_err(|e| stage_err("simulate")(&e))?;
     run::write_json(&out_dir.join(run::SIMULATE_JSON), &sim_summary)?;
     clock.lap(
         "simulate",
-        format!(
-            "{} trees, {} fruits, {} passes",
-            sim_summary.trees,
-            sim_summary.fruits,
-            cfg.passes.len()
-        ),
+        match &sim_summary.photos {
+            Some(p) => format!(
+                "{} trees, {} fruits, {} passes, {} photos {}x{}",
+                sim_summary.trees,
+                sim_summary.fruits,
+                cfg.passes.len(),
+                p.photos,
+                p.resolution[0],
+                p.resolution[1]
+            ),
+            None => format!(
+                "{} trees, {} fruits, {} passes",
+                sim_summary.trees,
+                sim_summary.fruits,
+                cfg.passes.len()
+            ),
+        },
     );
 
     // 2-3. Decode and georeference each pass.
@@ -389,6 +446,22 @@ pub fn run_demo(cfg: &DemoConfig, out_dir: &Path, progress: &dyn Fn(&str)) -> Re
     run::write_json(&out_dir.join(run::DETECT_JSON), &detect_json)?;
     clock.lap("write", format!("{} points to cloud.ply", cloud.len()));
 
+    // 9. The photo part.
+    let photos = if cfg.photos {
+        progress("project: photos onto the SfM cloud");
+        let p = run_photos(cfg, &sim_dir, out_dir, &gt)?;
+        clock.lap(
+            "project",
+            format!(
+                "{} photos → {} detections, F1 {:.3}",
+                p.photos, p.detections, p.metrics.f1
+            ),
+        );
+        Some(p)
+    } else {
+        None
+    };
+
     // run.json, then the report.
     let manifest = |stages: &[StageTiming]| -> Result<RunManifest> {
         Ok(RunManifest {
@@ -436,11 +509,65 @@ pub fn run_demo(cfg: &DemoConfig, out_dir: &Path, progress: &dyn Fn(&str)) -> Re
         metrics: eval.metrics.clone(),
         metrics_field: eval.field.clone(),
         per_tree,
+        photos,
         yield_rmse: yield_report.map(|y| y.rmse),
         stages: clock.stages,
         report: report_path,
         notes,
     })
+}
+
+/// The multi-view part on the simulated photo set: COLMAP text cameras, the instance masks with
+/// their score sidecars, the SfM-like cloud → 3D detections, evaluated against `gt`.
+fn run_photos(
+    cfg: &DemoConfig,
+    sim_dir: &Path,
+    out_dir: &Path,
+    gt: &[GtFruit],
+) -> Result<PhotoSummary> {
+    let err = stage_err("project");
+    let masks = project::mask::open(&sim_dir.join("masks")).map_err(|e| err(&e))?;
+    let cams = project::camera::read(&sim_dir.join("cameras/colmap"), None, &|name| {
+        masks.size(project::camera::image_stem(name))
+    })
+    .map_err(|e| err(&e))?;
+    let cloud = pointcloud::io::read(&sim_dir.join("sfm/cloud.ply"), None)?;
+    let fp = project::multiview::default_fp_model();
+    let out = project::multiview::project_masks(
+        &cloud,
+        &cams.cameras,
+        masks.as_ref(),
+        &cfg.project,
+        Some(&fp),
+        &|_| {},
+    )
+    .map_err(|e| err(&e))?;
+    let eval = cluster::eval::evaluate_cloud(&cloud, &out.detections, gt, &cfg.eval)
+        .map_err(|e| err(&e))?;
+    pointcloud::detection::write_json(&out_dir.join(run::PHOTO_DETECTIONS_JSON), &out.detections)?;
+    let summary = PhotoSummary {
+        photos: cams.cameras.len(),
+        resolution: [cfg.simulate.cameras.width, cfg.simulate.cameras.height],
+        sfm_points: cloud.len(),
+        detections: out.detections.len(),
+        before_fp: out.summary.before_fp,
+        metrics: eval.metrics.clone(),
+    };
+    let json = serde_json::json!({
+        "command": "project",
+        "provenance": format!("sfm:p7-{}", cfg.project.variant()),
+        "cameras": "sim/cameras/colmap",
+        "masks": "sim/masks",
+        "cloud": "sim/sfm/cloud.ply",
+        "fp_model": "default (published 6-feature SVM)",
+        "detections": out.detections.len(),
+        "summary": out.summary,
+        "skipped_cameras": cams.skipped.len(),
+        "metrics": eval.metrics,
+        "config": cfg.project,
+    });
+    run::write_json(&out_dir.join(run::PROJECT_JSON), &json)?;
+    Ok(summary)
 }
 
 fn sim_version() -> &'static str {

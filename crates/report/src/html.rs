@@ -57,6 +57,8 @@ pub struct RunData {
     pub gt: Vec<GtFruit>,
     /// `detect.json`.
     pub detect: Option<Value>,
+    /// `project.json` (runs with photos only; never listed as missing).
+    pub project: Option<Value>,
     /// `per_tree.csv`.
     pub per_tree: Vec<TreeRow>,
     /// `yield.json`.
@@ -116,6 +118,12 @@ impl RunData {
             None => Vec::new(),
         };
         let detect = optional(dir, run::DETECT_JSON, &mut m, run::read_json)?;
+        let project_path = dir.join(run::PROJECT_JSON);
+        let project = if project_path.exists() {
+            Some(run::read_json(&project_path)?)
+        } else {
+            None
+        };
         let per_tree =
             optional(dir, run::PER_TREE_CSV, &mut m, run::read_per_tree)?.unwrap_or_default();
         let yield_summary = optional(dir, run::YIELD_JSON, &mut m, run::read_json)?;
@@ -148,6 +156,7 @@ impl RunData {
             detections,
             gt,
             detect,
+            project,
             per_tree,
             yield_summary,
             canopy,
@@ -341,7 +350,7 @@ fn render_counted(data: &RunData, opts: &ReportOptions) -> (String, usize, usize
         opts.max_points,
     );
     section_viewer(&mut d, &scene, data);
-    section_metrics(&mut d, det);
+    section_metrics(&mut d, det, data.project.as_ref());
     section_trees(&mut d, &data.per_tree);
     section_yield(&mut d, &data.per_tree, data.yield_summary.as_ref());
     section_distributions(&mut d, &data.distributions);
@@ -419,8 +428,14 @@ fn section_viewer(d: &mut Doc, scene: &viewer::ViewerScene, data: &RunData) {
     );
 }
 
-fn section_metrics(d: &mut Doc, det: Option<&Value>) {
-    let objs = metrics_objects(det);
+fn section_metrics(d: &mut Doc, det: Option<&Value>, project: Option<&Value>) {
+    let mut objs = metrics_objects(det);
+    if let Some(m) = project
+        .and_then(|p| p.get("metrics"))
+        .and_then(Value::as_object)
+    {
+        objs.push(("photos".to_string(), m));
+    }
     d.s.push_str("<section id=\"metrics\"><h2>Detection metrics</h2>");
     if objs.is_empty() {
         d.s.push_str("<p class=\"note missing\">No metrics (detect.json without `metrics`: the run had no ground truth).</p></section>");
@@ -430,6 +445,7 @@ fn section_metrics(d: &mut Doc, det: Option<&Value>) {
     for (k, _) in &objs {
         let label = match k.as_str() {
             "metrics" => "against annotated fruit".to_string(),
+            "photos" => "photos (P7 multi-view), against annotated fruit".to_string(),
             other => format!(
                 "against {}",
                 other
@@ -872,6 +888,9 @@ fn section_stage_summaries(d: &mut Doc, data: &RunData) {
         .collect();
     if let Some(v) = &data.detect {
         all.push((run::DETECT_JSON, v));
+    }
+    if let Some(v) = &data.project {
+        all.push((run::PROJECT_JSON, v));
     }
     for (n, v) in [
         (run::YIELD_JSON, &data.yield_summary),

@@ -19,6 +19,8 @@
 //! | `canopy.json` | canopy | `cluster::canopy::CanopyGeometry`: mean height/width/top, cross-section area, projected surfaces, `slices`, `contour` (`h_lo`, `h_hi`, `left`, `right`, `width` per 0.1 m band) |
 //! | `canopy_slices.csv` | canopy | `cluster::canopy::SLICES_CSV_HEADER`: `slice,u_start_m,n_points,height_m,top_m,width_m,v_min_m,v_max_m` |
 //! | `distributions.csv` | eval | `cluster::distributions::CSV_HEADER`: `axis,lo_m,hi_m,fruits,detected,localised,detection_rate,localisation_rate,detections,false_positives`, `axis` ∈ {`height`, `depth`} (P5 Figs. 6-8) |
+//! | `photo_detections.json` | project | with `--photos`: the multi-view (P7) detections; indices refer to `sim/sfm/cloud.ply` |
+//! | `project.json` | project + eval | with `--photos`: `fruitcloud project --json`'s `summary`, `config`, `provenance`, and `metrics` against the annotations |
 //! | `report.html` | report | the self-contained report |
 //!
 //! Every reader here names the file and the line when a row breaks the contract. Files other than
@@ -51,6 +53,11 @@ pub const CANOPY_SLICES_CSV: &str = "canopy_slices.csv";
 pub const DISTRIBUTIONS_CSV: &str = "distributions.csv";
 /// The report.
 pub const REPORT_HTML: &str = "report.html";
+/// Detections of the multi-view photo path (`fruitcloud demo --photos`), as `fruitcloud project`
+/// writes them.
+pub const PHOTO_DETECTIONS_JSON: &str = "photo_detections.json";
+/// The summary of the multi-view photo path (`fruitcloud project --json`, plus `metrics`).
+pub const PROJECT_JSON: &str = "project.json";
 /// The simulator's folder.
 pub const SIM_DIR: &str = "sim";
 /// The simulator's summary.

@@ -1,6 +1,6 @@
-//! `fruitcloud demo [--out DIR] [--trees N] [--seed S]` — simulates a short row and runs the whole
-//! chain on the written files (`report::demo::run_demo`), then prints a short table and where
-//! the outputs are.
+//! `fruitcloud demo [--out DIR] [--trees N] [--seed S] [--photos]` — simulates a short row and
+//! runs the whole chain on the written files (`report::demo::run_demo`), then prints a short
+//! table and where the outputs are.
 
 use crate::common::{Common, spinner};
 use crate::say;
@@ -9,6 +9,12 @@ use std::path::PathBuf;
 
 /// Flags of `fruitcloud demo`.
 #[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:\n  \
+fruitcloud demo                                   # 3 trees, E+W passes, into a new temporary folder\n  \
+fruitcloud demo --out run/ --trees 5 --seed 7     # another row\n  \
+fruitcloud demo --photos --out run/               # also the photo set and the multi-view path (P7)\n  \
+fruitcloud demo --config demo.toml --json         # [demo] section: every stage's parameters\n  \
+fruitcloud report run/ -o report.html             # rebuild the report from the run folder")]
 pub struct Args {
     /// The run folder to write (default: a new folder under the system's temporary directory,
     /// kept after the run).
@@ -20,6 +26,11 @@ pub struct Args {
     /// Scene seed (same seed → same detections and metrics).
     #[arg(long, value_name = "S")]
     seed: Option<u64>,
+    /// Also render the photo set (photos, instance masks with segmenter errors, COLMAP /
+    /// Metashape / Bundler cameras, an SfM-like cloud) and run the multi-view projection (P7)
+    /// on it, evaluated against the same annotations.
+    #[arg(long)]
+    photos: bool,
     #[command(flatten)]
     common: Common,
 }
@@ -34,6 +45,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(s) = args.seed {
         cfg.simulate.seed = s;
+    }
+    if args.photos {
+        cfg.photos = true;
     }
     let out = match &args.out {
         Some(d) => d.clone(),
@@ -95,6 +109,22 @@ pub fn run(args: Args) -> Result<()> {
             f.precision,
             f.recall,
             f.f1
+        );
+    }
+    if let Some(p) = &summary.photos {
+        let m = &p.metrics;
+        say!(
+            "photos: {} photos {}x{} onto {} SfM points → {} detections ({} before FP): P {:.3}  R {:.3}  F1 {:.3}  DR {:.3}",
+            p.photos,
+            p.resolution[0],
+            p.resolution[1],
+            p.sfm_points,
+            p.detections,
+            p.before_fp,
+            m.precision,
+            m.recall,
+            m.f1,
+            m.dr
         );
     }
     if let Some(r) = summary.yield_rmse {
