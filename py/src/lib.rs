@@ -332,14 +332,15 @@ fn check_n3(shape: &[usize]) -> PyResult<()> {
     Ok(())
 }
 
-/// Parses a JSON text into a config, naming the config in the error.
-fn config_from_json<T: serde::de::DeserializeOwned + Default>(
+/// Lays a JSON text over the config's Rust defaults key by key (nested objects merge, as the
+/// CLI's `--config` does: `pointcloud::config::overlay`), naming the config in the error.
+fn config_from_json<T: serde::de::DeserializeOwned + Default + serde::Serialize>(
     what: &str,
     json: Option<&str>,
 ) -> PyResult<T> {
     match json {
         None => Ok(T::default()),
-        Some(j) => serde_json::from_str(j)
+        Some(j) => pointcloud::config::overlay_json(j)
             .map_err(|e| PyValueError::new_err(format!("invalid {what} config: {e}"))),
     }
 }

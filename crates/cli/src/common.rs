@@ -68,29 +68,11 @@ pub fn load_section<T: DeserializeOwned + Default + Serialize>(
     match table.get(section) {
         None => Ok(T::default()),
         Some(v) => {
-            let mut base = toml::Value::try_from(T::default())
-                .with_context(|| format!("serialising the defaults of [{section}]"))?;
-            merge_toml(&mut base, v.clone());
-            base.try_into()
+            let over = serde_json::to_value(v)
+                .with_context(|| format!("config {}: section [{section}]", path.display()))?;
+            pointcloud::config::overlay(over)
                 .with_context(|| format!("config {}: section [{section}]", path.display()))
         }
-    }
-}
-
-/// Lays `over` onto `base`: tables merge key by key (recursively), anything else is replaced.
-fn merge_toml(base: &mut toml::Value, over: toml::Value) {
-    match (base, over) {
-        (toml::Value::Table(b), toml::Value::Table(o)) => {
-            for (k, v) in o {
-                match b.get_mut(&k) {
-                    Some(slot) => merge_toml(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (slot, v) => *slot = v,
     }
 }
 

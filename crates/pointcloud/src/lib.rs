@@ -28,6 +28,7 @@
 pub mod atomic;
 pub mod civil;
 pub mod cloud;
+pub mod config;
 pub mod detection;
 pub mod error;
 pub mod gt;
