@@ -49,8 +49,18 @@ t "$fc" canopy "$out/row.las" --json > "$out/canopy.json"
 t "$fc" detect "$out/row.las" --gt "$out/gt_all" --field-count \
   "$(awk -F, 'NR>1{s+=$2} END{print s}' "$fcsv")" -o "$out/detections.csv" --json \
   > "$out/detect_row.json"
+# The same row with the second-wave sphere fit (isotropic, no prior) and with the prior only,
+# for the before/after fruit-size table (prior_diameter_sd_m = 0 switches the prior off).
+printf '[detect.sphere]\nnoise = "isotropic"\nprior_diameter_sd_m = 0.0\n' > "$out/iso_free.toml"
+printf '[detect.sphere]\nnoise = "isotropic"\n' > "$out/iso_prior.toml"
+for v in iso_free iso_prior; do
+  "$fc" detect "$out/row.las" --config "$out/$v.toml" -o "$out/detections_$v.csv" --json > /dev/null
+  rm -f "$out/detections_$v.clusters.ply"
+done
 for th in 1 2; do
   "$fc" detect "$out/row.las" --threads "$th" -o "$out/detections_t$th.csv" --json > /dev/null
 done
-cmp "$out/detections_t1.csv" "$out/detections_t2.csv" && echo "detections identical with 1 and 2 threads"
+cmp "$out/detections_t1.csv" "$out/detections_t2.csv" && cmp "$out/detections_t1.clusters.ply" \
+  "$out/detections_t2.clusters.ply" && echo "detections and cluster clouds identical with 1 and 2 threads"
+rm -f "$out"/detections_t?.clusters.ply
 "$py" "$root/benches/cluster/orchard_tables.py" tables "$out"

@@ -102,22 +102,23 @@ def f3(v):
 def cv_row(label, r):
     m = r["metrics"]
     fm = r.get("field") or {}
-    y = r.get("yield_report") or {}
+    y = r.get("yield") or {}
     return (f"| {label} | {r['provenance']} | {r['totals']['detections']} | {f3(m['dr'])} | "
             f"{f3(m['recall'])} | {f3(m['precision'])} | {f3(m['f1'])} | {f3(fm.get('recall'))} | "
             f"{f3(fm.get('precision'))} | {f3(fm.get('f1'))} | {f3(m.get('success_l'))} | "
-            f"{f3(m.get('fdr_l'))} | {f3(y.get('rmse'))} | {f3(y.get('r2'))} |")
+            f"{f3(m.get('fdr_l'))} | {f3(y.get('rmse'))} | {f3(y.get('r2_fit'))} | "
+            f"{f3(y.get('r2_prediction'))} |")
 
 
 def tables(out):
     hdr = ("| run | provenance | D | DR | R | P | F1 | R field | P field | F1 field | "
-           "Success_L | FDR_L | yield RMSE | yield R² |\n|" + "---|" * 14)
+           "Success_L | FDR_L | yield RMSE | yield R² fit | yield R² LOO |\n|" + "---|" * 15)
     print("### P5 pipeline, 11-fold leave-one-tree-out CV, H1,n,(E+W)\n")
     print(hdr)
     r = load(os.path.join(out, "cv_svm_svm.json"))
     print(cv_row("fruitcloud S+SVM+FP-SVM", r))
     print(f"| thesis P5 Table 3 | H1,n,(E+W) | | {THESIS['DR']} | {THESIS['R']} | {THESIS['P']} | "
-          f"{THESIS['F1']} | | | | | | 0.057 (H(1+2)) | 0.87 (H(1+2)) |")
+          f"{THESIS['F1']} | | | | | | 0.057 (H(1+2)) | 0.87 (H(1+2)) | |")
     print("\nPer tree (P5 run):\n\n| tree | D | annotated | field | TP | FP | MD | R | P | F1 |\n"
           "|---|---|---|---|---|---|---|---|---|---|")
     for f in r["folds"]:
@@ -125,9 +126,13 @@ def tables(out):
         print(f"| {f['tree']} | {c['detections']} | {c['annotated']} | {f.get('field_count')} | "
               f"{c['tp']} | {c['fp']} | {c['md']} | {f3(m['recall'])} | {f3(m['precision'])} | "
               f"{f3(m['f1'])} |")
-    if r.get("yield_report"):
-        y = r["yield_report"]
-        print(f"\nYield (leave-one-out y = a·D + b): RMSE {f3(y.get('rmse'))}, R² {f3(y.get('r2'))}")
+    if r.get("yield"):
+        y = r["yield"]
+        print(f"\nYield (leave-one-out y = a·D + b): RMSE {f3(y.get('rmse'))} (relative), "
+              f"mean |error| {f3(y.get('mean_abs_error'))}, R² of the fit on all trees "
+              f"{f3(y.get('r2_fit'))}, R² of the leave-one-out predictions "
+              f"{f3(y.get('r2_prediction'))}; predicted total {y.get('total_predicted', 0):.0f} "
+              f"of {y.get('total_field', 0):.0f} counted")
     print("\n### P4 ablation (same folds; rule-based rows need no training)\n")
     print(hdr)
     for split, fp, label in [("none", "none", "S"), ("none", "thresholds", "S+FPr"),
@@ -144,8 +149,10 @@ def tables(out):
     cp = os.path.join(out, "canopy.json")
     if os.path.exists(cp):
         c = load(cp)
-        keys = [k for k in ("mean_height", "mean_width", "max_height", "cross_section_area",
-                            "frontal_area", "top_area", "slices") if k in c]
+        keys = [k for k in ("mean_height_m", "mean_top_m", "max_top_m", "mean_width_m",
+                            "cross_section_area_m2", "frontal_area_m2_per_m",
+                            "top_area_m2_per_m", "leaf_area_m2_per_m", "row_length_m",
+                            "n_slices") if k in c]
         print("\n### Canopy geometry of the row (0.1 m slices)\n")
         print("| " + " | ".join(keys) + " |\n|" + "---|" * len(keys))
         print("| " + " | ".join(f3(c[k]) if isinstance(c[k], float) else str(c[k]) for k in keys)
@@ -163,13 +170,14 @@ def tables(out):
                 print(f"| {s['stage']} | {s['n_in']} | {s['n_out']} | {s['seconds']:.3f} |")
 
 
-def size(out):
-    """Diameter error of the sphere fits against the true diameters, by visible share."""
-    det = os.path.join(out, "detections.csv")
-    sc = os.path.join(out, "sim", "scene.json")
-    if not (os.path.exists(det) and os.path.exists(sc)):
-        return
-    fruits = scene(sc)["fruits"]
+SIZE_RUNS = [  # detections CSV, label (orchard.sh writes them)
+    ("detections_iso_free.csv", "isotropic, no prior (second-wave fit)"),
+    ("detections_iso_prior.csv", "isotropic + diameter prior 75 ± 12 mm"),
+    ("detections.csv", "along-view + prior (default)"),
+]
+
+
+def size_rows(det, fruits):
     rows = []
     with open(det) as f:
         for r in csv.DictReader(f):
@@ -184,21 +192,36 @@ def size(out):
             if dist > best["radius_m"]:
                 continue  # the centroid is not inside a fruit: not a single-fruit detection
             rows.append((float(r["visible_share"]), float(r["diameter_m"]), 2 * best["radius_m"]))
-    if not rows:
+    return rows
+
+
+def size(out):
+    """Diameter error of the sphere fits against the true diameters, by visible share."""
+    sc = os.path.join(out, "sim", "scene.json")
+    if not os.path.exists(sc):
         return
+    fruits = scene(sc)["fruits"]
     print("\n### Fruit size: sphere-fit diameter vs true diameter (single-fruit detections)\n")
-    print("| visible share | n | median |err| mm | p90 |err| mm | median signed err mm |\n"
-          "|---|---|---|---|---|")
-    bins = [(0.0, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.5), (0.5, 1.01), (0.0, 1.01)]
-    for lo, hi in bins:
-        e = [(d - t) * 1000 for v, d, t in rows if lo <= v < hi]
-        if not e:
+    print("Detections whose centroid lies inside a simulated fruit, matched to that fruit "
+          "(true diameters N(80, 8) mm).\n")
+    print("| fit | visible share | n | median abs err mm | p90 abs err mm | median signed err mm |\n"
+          "|---|---|---|---|---|---|")
+    bins = [(0.0, 0.05), (0.05, 0.1), (0.1, 0.15), (0.15, 0.2), (0.2, 0.3), (0.3, 1.01),
+            (0.0, 1.01)]
+    for name, label in SIZE_RUNS:
+        det = os.path.join(out, name)
+        if not os.path.exists(det):
             continue
-        a = sorted(abs(x) for x in e)
-        p90 = a[min(len(a) - 1, int(math.ceil(0.9 * len(a))) - 1)]
-        label = "all" if (lo, hi) == (0.0, 1.01) else f"{lo:.1f}–{min(hi, 1.0):.1f}"
-        print(f"| {label} | {len(e)} | {statistics.median(a):.1f} | {p90:.1f} | "
-              f"{statistics.median(e):+.1f} |")
+        rows = size_rows(det, fruits)
+        for lo, hi in bins:
+            e = [(d - t) * 1000 for v, d, t in rows if lo <= v < hi]
+            if not e:
+                continue
+            a = sorted(abs(x) for x in e)
+            p90 = a[min(len(a) - 1, int(math.ceil(0.9 * len(a))) - 1)]
+            share = "all" if (lo, hi) == (0.0, 1.01) else f"{lo:.2f}–{min(hi, 1.0):.2f}"
+            print(f"| {label} | {share} | {len(e)} | {statistics.median(a):.1f} | {p90:.1f} | "
+                  f"{statistics.median(e):+.1f} |")
 
 
 if __name__ == "__main__":

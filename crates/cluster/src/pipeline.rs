@@ -16,7 +16,7 @@ use crate::features::{ClusterFeatures, Eigen, FeatureConfig, compute_features_wi
 use crate::filter::{Comparison, FilterConfig, reflectance_threshold};
 use crate::fp::{FpConfig, FpMethod};
 use crate::sor::{SorConfig, sor_full};
-use crate::sphere::{SphereConfig, fit_sphere_with};
+use crate::sphere::{NoiseModel, SphereConfig, fit_sphere_with};
 use crate::split::{SplitConfig, SplitMethod};
 use crate::svm::{CountModel, Models};
 use crate::{Error, Result};
@@ -60,7 +60,11 @@ impl Default for DetectConfig {
             split: SplitConfig::default(),
             fp: FpConfig::default(),
             fit_spheres: true,
-            sphere: SphereConfig::default(),
+            // A one-sided LiDAR cap: range noise along the view axis (see `sphere`).
+            sphere: SphereConfig {
+                noise: NoiseModel::AlongView,
+                ..SphereConfig::default()
+            },
         }
     }
 }

@@ -10,6 +10,22 @@
 //!    Levenberg–Marquardt, with `ρ` the Huber (default, k = 1.345 σ) or Tukey biweight
 //!    (c = 4.685 σ) loss; σ = 1.4826 · median |residual| (MAD), floored at
 //!    `min_scale_m`. A step is accepted only when it lowers the robust cost.
+//!    With a **diameter prior** (`prior_diameter_m` = D₀, `prior_diameter_sd_m` = s_D, on by
+//!    default) the cost is the maximum-a-posteriori one,
+//!    `Σ ρ(eᵢ) + ½·(σ / s_r)²·(r − r₀)²` with r₀ = D₀/2, s_r = s_D/2 and σ the robust noise
+//!    scale: a Gaussian prior on the radius worth `(σ/s_r)²` points. Where the cap pins the
+//!    curvature the points dominate; where it does not (a one-sided LiDAR cap of ~25° half-angle
+//!    under ~5 mm range noise, the usual case after the R ≥ 60 % threshold) the free fit is
+//!    biased small (−28 mm median on the synthetic orchard) and the prior takes over. Set
+//!    `prior_diameter_m = None` for the plain robust fit.
+//!    **Along-view noise** (`noise = along_view`, the LiDAR pipeline's default): a scanner's
+//!    error is range noise along the ray, and on a one-sided cap that noise biases the
+//!    point-to-sphere fit strongly small (−25 mm on an 80 mm apple seen over a 41° cap with
+//!    5 mm range noise, numpy check). The isotropic result is then refined with residuals
+//!    measured along the cap's normal v (the least-variance axis of the points, which after
+//!    the reflectance threshold is the view direction): in the frame (e₁, e₂, v),
+//!    `eᵢ = wᵢ − (c_w − s·√(r² − ρᵢ²))`, ρᵢ the distance across v from the centre, s the side
+//!    of the centre (the square root floored at 0.1·r), started from the prior radius.
 //! 4. **Inliers**: points with |residual| ≤ `inlier_sigmas` · σ. `residual` is the RMS of
 //!    their residuals [m].
 //! 5. **Plausibility**: the fit is rejected (`None`) when the diameter lies outside
@@ -41,6 +57,18 @@ pub enum RobustLoss {
     LeastSquares,
 }
 
+/// The noise model of the geometric fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseModel {
+    /// Residuals are point-to-sphere distances (noise in every direction: multi-view clouds).
+    #[default]
+    Isotropic,
+    /// Residuals are measured along the cap's normal, the view direction of a one-sided scan
+    /// (LiDAR range noise); refines the isotropic fit.
+    AlongView,
+}
+
 /// Sphere-fit parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -65,6 +93,14 @@ pub struct SphereConfig {
     pub min_inlier_share: f64,
     /// Cells of the Fibonacci direction lattice of the visible share.
     pub direction_cells: u32,
+    /// Mean of the Gaussian diameter prior [m] (None: no prior, the plain robust fit). The
+    /// default is a generic dessert-apple size; set it per cultivar.
+    pub prior_diameter_m: Option<f64>,
+    /// Standard deviation of the diameter prior [m] (0 switches the prior off, as TOML has no
+    /// way to write `prior_diameter_m = None`).
+    pub prior_diameter_sd_m: f64,
+    /// Noise model (the LiDAR pipeline's `[detect.sphere]` default is `along_view`).
+    pub noise: NoiseModel,
 }
 
 impl Default for SphereConfig {
@@ -80,6 +116,9 @@ impl Default for SphereConfig {
             max_residual_m: 0.02,
             min_inlier_share: 0.5,
             direction_cells: 256,
+            prior_diameter_m: Some(0.075),
+            prior_diameter_sd_m: 0.012,
+            noise: NoiseModel::Isotropic,
         }
     }
 }
@@ -195,15 +234,6 @@ fn rho(loss: RobustLoss, e: f64, k: f64) -> f64 {
     }
 }
 
-fn residuals(pts: &[[f64; 3]], c: [f64; 3], r: f64) -> Vec<f64> {
-    pts.iter()
-        .map(|p| {
-            let d = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
-            (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() - r
-        })
-        .collect()
-}
-
 /// The algebraic (Kåsa) sphere of already normalised points.
 fn algebraic(pts: &[[f64; 3]]) -> Option<([f64; 3], f64)> {
     let n = pts.len();
@@ -219,6 +249,124 @@ fn algebraic(pts: &[[f64; 3]]) -> Option<([f64; 3], f64)> {
     let c = [x[0], x[1], x[2]];
     let r2 = x[3] + c[0] * c[0] + c[1] * c[1] + c[2] * c[2];
     (r2 > 0.0 && r2.is_finite()).then(|| (c, r2.sqrt()))
+}
+
+/// A residual model: the residual of one point at parameters θ, and its gradient in θ.
+type Model<'a> = &'a dyn Fn(&[f64; 3], &[f64; 4]) -> (f64, [f64; 4]);
+
+/// The robust Levenberg–Marquardt iterations shared by both noise models: minimises
+/// `Σ ρ(eᵢ(θ)) + ½·(σ/s_r)²·(θ₃ − r₀)²` over `θ` (θ₃ is the radius), where `model(p, θ)` gives
+/// the residual of point `p` and its gradient in `θ`. Returns θ and the final residuals.
+fn robust_lm(
+    pts: &[[f64; 3]],
+    mut th: [f64; 4],
+    model: Model<'_>,
+    cfg: &SphereConfig,
+    min_scale: f64,
+    prior: Option<(f64, f64)>,
+) -> ([f64; 4], Vec<f64>) {
+    let tuning = cfg.tuning.unwrap_or(match cfg.loss {
+        RobustLoss::Tukey => 4.685,
+        _ => 1.345,
+    });
+    let scale_of = |e: &[f64]| {
+        let mut a: Vec<f64> = e.iter().map(|v| v.abs()).collect();
+        (1.4826 * median(&mut a)).max(min_scale)
+    };
+    let prior_cost = |r: f64, sigma: f64| match prior {
+        Some((r0, sr)) => 0.5 * (sigma / sr).powi(2) * (r - r0).powi(2),
+        None => 0.0,
+    };
+    let resid = |th: &[f64; 4]| -> Vec<f64> { pts.iter().map(|p| model(p, th).0).collect() };
+    let mut lambda = 1e-3;
+    let mut e = resid(&th);
+    // The first iterations use Huber whatever the loss: the start can be far off, and a
+    // redescending loss would discard the good points.
+    for it in 0..cfg.max_iterations {
+        let loss = if it < 5 && cfg.loss == RobustLoss::Tukey {
+            RobustLoss::Huber
+        } else {
+            cfg.loss
+        };
+        let tk = if loss == cfg.loss { tuning } else { 1.345 };
+        let sigma = scale_of(&e);
+        let k = tk * sigma;
+        let cur = e.iter().map(|&v| rho(loss, v, k)).sum::<f64>() + prior_cost(th[3], sigma);
+        let mut jtj = Matrix4::<f64>::zeros();
+        let mut jte = Vector4::<f64>::zeros();
+        for p in pts {
+            let (ei, g) = model(p, &th);
+            let j = Vector4::new(g[0], g[1], g[2], g[3]);
+            let w = weight(loss, ei, k);
+            jtj += w * j * j.transpose();
+            jte += w * ei * j;
+        }
+        if let Some((r0, sr)) = prior {
+            let wp = (sigma / sr).powi(2);
+            jtj[(3, 3)] += wp;
+            jte[3] += wp * (th[3] - r0);
+        }
+        let mut improved = false;
+        for _ in 0..10 {
+            let mut a = jtj;
+            for d in 0..4 {
+                a[(d, d)] += lambda * jtj[(d, d)].max(1e-9);
+            }
+            let Some(step) = a.lu().solve(&(-jte)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let mut nt = [0, 1, 2, 3].map(|d| th[d] + step[d]);
+            nt[3] = nt[3].abs();
+            let ne = resid(&nt);
+            let new_cost =
+                ne.iter().map(|&v| rho(loss, v, k)).sum::<f64>() + prior_cost(nt[3], sigma);
+            if new_cost.is_finite() && new_cost <= cur {
+                let small = step.norm() < 1e-10;
+                th = nt;
+                e = ne;
+                lambda = (lambda * 0.3).max(1e-12);
+                improved = !small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved && it >= 5 {
+            break;
+        }
+    }
+    (th, e)
+}
+
+/// Orthonormal frame `(e₁, e₂, v)` of centred points with `v` their least-variance axis (the
+/// normal of a cap).
+fn cap_frame(pts: &[[f64; 3]]) -> [[f64; 3]; 3] {
+    let mut cov = nalgebra::Matrix3::<f64>::zeros();
+    for p in pts {
+        let v = nalgebra::Vector3::new(p[0], p[1], p[2]);
+        cov += v * v.transpose();
+    }
+    let eig = cov.symmetric_eigen();
+    // Axes in increasing eigenvalue order, ties by index: deterministic.
+    let mut ord = [0usize, 1, 2];
+    ord.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let col = |i: usize| {
+        let c = eig.eigenvectors.column(ord[i]);
+        [c[0], c[1], c[2]]
+    };
+    let v = col(0);
+    let e1 = col(2);
+    // e₂ = v × e₁ makes the frame right-handed.
+    let e2 = [
+        v[1] * e1[2] - v[2] * e1[1],
+        v[2] * e1[0] - v[0] * e1[2],
+        v[0] * e1[1] - v[1] * e1[0],
+    ];
+    [e1, e2, v]
+}
+
+fn dot(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// Fits a sphere to `points` with `cfg`. See the module docs.
@@ -247,71 +395,74 @@ pub fn fit_sphere_with(points: &[[f64; 3]], cfg: &SphereConfig) -> Option<Sphere
         .map(|p| [0, 1, 2].map(|k| (p[k] - mean[k]) / spread))
         .collect();
     let (mut c, mut r) = algebraic(&pts)?;
-
-    let tuning = cfg.tuning.unwrap_or(match cfg.loss {
-        RobustLoss::Tukey => 4.685,
-        _ => 1.345,
-    });
     let min_scale = cfg.min_scale_m / spread;
-    let scale_of = |e: &[f64]| {
-        let mut a: Vec<f64> = e.iter().map(|v| v.abs()).collect();
-        (1.4826 * median(&mut a)).max(min_scale)
+    // Diameter prior in the normalised units: mean radius r₀ and its standard deviation.
+    let prior = cfg
+        .prior_diameter_m
+        .filter(|d| d.is_finite() && *d > 0.0 && cfg.prior_diameter_sd_m > 0.0)
+        .map(|d| (0.5 * d / spread, 0.5 * cfg.prior_diameter_sd_m / spread));
+    let frame = cap_frame(&pts);
+    if let Some((r0, _)) = prior {
+        // A nearly flat or over-curved algebraic start on a small cap: start from the prior
+        // radius instead, centred r₀ behind the points along the cap's normal, on the side
+        // the algebraic centre chose.
+        if !(r0 / 3.0..=3.0 * r0).contains(&r) {
+            let v = frame[2];
+            let side = if dot(&v, &c) < 0.0 { -1.0 } else { 1.0 };
+            c = v.map(|x| side * r0 * x);
+            r = r0;
+        }
+    }
+    let iso = |p: &[f64; 3], th: &[f64; 4]| -> (f64, [f64; 4]) {
+        let d = [p[0] - th[0], p[1] - th[1], p[2] - th[2]];
+        let dn = dot(&d, &d).sqrt();
+        let g = dn.max(1e-12);
+        (dn - th[3], [-d[0] / g, -d[1] / g, -d[2] / g, -1.0])
     };
-    let mut lambda = 1e-3;
-    let mut e = residuals(&pts, c, r);
-    // The first iterations use Huber whatever the loss: the algebraic start can be far off, and
-    // a redescending loss would discard the good points.
-    for it in 0..cfg.max_iterations {
-        let loss = if it < 5 && cfg.loss == RobustLoss::Tukey {
-            RobustLoss::Huber
-        } else {
-            cfg.loss
+    let (th, mut e) = robust_lm(&pts, [c[0], c[1], c[2], r], &iso, cfg, min_scale, prior);
+    c = [th[0], th[1], th[2]];
+    r = th[3];
+
+    if cfg.noise == NoiseModel::AlongView {
+        // Range noise along the view axis v (the cap normal): residual = w − (c_w − s·S),
+        // S = √(r² − ρ²), ρ the distance across v from the centre, s the side of the centre.
+        let [e1, e2, v] = frame;
+        let q: Vec<[f64; 3]> = pts
+            .iter()
+            .map(|p| [dot(p, &e1), dot(p, &e2), dot(p, &v)])
+            .collect();
+        let side = if dot(&v, &c) < 0.0 { -1.0 } else { 1.0 };
+        let sq = |p: &[f64; 3], th: &[f64; 4]| {
+            let (dx, dy) = (p[0] - th[0], p[1] - th[1]);
+            let floor = 0.1 * th[3];
+            ((th[3] * th[3] - dx * dx - dy * dy).max(floor * floor)).sqrt()
         };
-        let tk = if loss == cfg.loss { tuning } else { 1.345 };
-        let sigma = scale_of(&e);
-        let k = tk * sigma;
-        let cur = e.iter().map(|&v| rho(loss, v, k)).sum::<f64>();
-        let mut jtj = Matrix4::<f64>::zeros();
-        let mut jte = Vector4::<f64>::zeros();
-        for (p, &ei) in pts.iter().zip(&e) {
-            let d = [p[0] - c[0], p[1] - c[1], p[2] - c[2]];
-            let dn = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
-            let j = Vector4::new(-d[0] / dn, -d[1] / dn, -d[2] / dn, -1.0);
-            let w = weight(loss, ei, k);
-            jtj += w * j * j.transpose();
-            jte += w * ei * j;
-        }
-        let mut improved = false;
-        for _ in 0..10 {
-            let mut a = jtj;
-            for d in 0..4 {
-                a[(d, d)] += lambda * jtj[(d, d)].max(1e-9);
-            }
-            let Some(step) = a.lu().solve(&(-jte)) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let nc = [c[0] + step[0], c[1] + step[1], c[2] + step[2]];
-            let nr = (r + step[3]).abs();
-            let ne = residuals(&pts, nc, nr);
-            let new_cost = ne.iter().map(|&v| rho(loss, v, k)).sum::<f64>();
-            if new_cost.is_finite() && new_cost <= cur {
-                let small = step.norm() < 1e-10;
-                c = nc;
-                r = nr;
-                e = ne;
-                lambda = (lambda * 0.3).max(1e-12);
-                improved = !small;
-                break;
-            }
-            lambda *= 10.0;
-        }
-        if !improved && it >= 5 {
-            break;
+        let view = |p: &[f64; 3], th: &[f64; 4]| -> (f64, [f64; 4]) {
+            let s_ = sq(p, th);
+            let (dx, dy) = (p[0] - th[0], p[1] - th[1]);
+            (
+                p[2] - th[2] + side * s_,
+                [side * dx / s_, side * dy / s_, -1.0, side * th[3] / s_],
+            )
+        };
+        // Start: the isotropic centre across v, the prior radius (or the isotropic one), and
+        // the depth that puts the surface through the points on average.
+        let r_start = prior.map_or(r, |(r0, _)| r0);
+        let mut t0 = [dot(&c, &e1), dot(&c, &e2), 0.0, r_start];
+        t0[2] = q.iter().map(|p| p[2] + side * sq(p, &t0)).sum::<f64>() / n;
+        let (tv, ev) = robust_lm(&q, t0, &view, cfg, min_scale, prior);
+        let cv = [0, 1, 2].map(|k| tv[0] * e1[k] + tv[1] * e2[k] + tv[2] * v[k]);
+        if tv.iter().all(|x| x.is_finite()) {
+            c = cv;
+            r = tv[3];
+            e = ev;
         }
     }
 
-    let sigma = scale_of(&e);
+    let sigma = {
+        let mut a: Vec<f64> = e.iter().map(|v| v.abs()).collect();
+        (1.4826 * median(&mut a)).max(min_scale)
+    };
     let lim = cfg.inlier_sigmas * sigma;
     let inl: Vec<usize> = (0..pts.len()).filter(|&i| e[i].abs() <= lim).collect();
     if inl.len() < 4 || (inl.len() as f64) < cfg.min_inlier_share * n {

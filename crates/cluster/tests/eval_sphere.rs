@@ -1,7 +1,9 @@
 //! Sphere fit (fruit size): accuracy on noisy partial spheres by visible share, robustness to
 //! outliers, degenerate inputs.
 
-use cluster::sphere::{RobustLoss, SphereConfig, fit_sphere, fit_sphere_with, visible_share};
+use cluster::sphere::{
+    NoiseModel, RobustLoss, SphereConfig, fit_sphere, fit_sphere_with, visible_share,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -40,8 +42,23 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
     v[i]
 }
 
-/// Diameter error [m] statistics (median, p90) of `trials` fits at cap share `share`.
-fn errors(share: f64, noise: f64, trials: usize, seed: u64) -> (f64, f64, f64, usize) {
+/// The plain robust fit (no diameter prior).
+fn free() -> SphereConfig {
+    SphereConfig {
+        prior_diameter_m: None,
+        ..Default::default()
+    }
+}
+
+/// Diameter error [m] statistics (median |Δd|, p90 |Δd|, median visible share, failures,
+/// median signed Δd) of `trials` fits with `cfg` at cap share `share`; radii 35-45 mm.
+fn errors_with(
+    cfg: &SphereConfig,
+    share: f64,
+    noise: f64,
+    trials: usize,
+    seed: u64,
+) -> (f64, f64, f64, usize, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let theta = (1.0 - 2.0 * share).acos();
     let mut errs = Vec::new();
@@ -51,18 +68,26 @@ fn errors(share: f64, noise: f64, trials: usize, seed: u64) -> (f64, f64, f64, u
         let r = 0.035 + 0.01 * rng.random::<f64>();
         let c = [rng.random::<f64>(), 2.0 + rng.random::<f64>(), 1.5];
         let pts = cap(&mut rng, c, r, theta, 200, noise);
-        match fit_sphere(&pts) {
+        match fit_sphere_with(&pts, cfg) {
             Some(f) => {
-                errs.push((f.diameter - 2.0 * r).abs());
+                errs.push(f.diameter - 2.0 * r);
                 vis.push(f.visible_share);
             }
             None => failed += 1,
         }
     }
-    let med = percentile(&mut errs.clone(), 0.5);
-    let p90 = percentile(&mut errs, 0.9);
+    let signed = percentile(&mut errs.clone(), 0.5);
+    let mut abs: Vec<f64> = errs.iter().map(|e| e.abs()).collect();
+    let med = percentile(&mut abs.clone(), 0.5);
+    let p90 = percentile(&mut abs, 0.9);
     let vmed = percentile(&mut vis, 0.5);
-    (med, p90, vmed, failed)
+    (med, p90, vmed, failed, signed)
+}
+
+/// [`errors_with`] of the plain robust fit, without the signed median.
+fn errors(share: f64, noise: f64, trials: usize, seed: u64) -> (f64, f64, f64, usize) {
+    let (m, p, v, f, _) = errors_with(&free(), share, noise, trials, seed);
+    (m, p, v, f)
 }
 
 #[test]
@@ -76,7 +101,7 @@ fn exact_sphere_is_recovered() {
         500,
         0.0,
     );
-    let f = fit_sphere(&pts).unwrap();
+    let f = fit_sphere_with(&pts, &free()).unwrap();
     assert!((f.diameter - 0.08).abs() < 1e-9, "{f:?}");
     for (a, b) in f.center.iter().zip([10.0, -3.0, 2.0]) {
         assert!((a - b).abs() < 1e-9);
@@ -97,7 +122,7 @@ fn exact_sphere_is_recovered() {
         300,
         0.0,
     );
-    let f = fit_sphere(&pts).unwrap();
+    let f = fit_sphere_with(&pts, &free()).unwrap();
     assert!((f.diameter - 0.08).abs() < 1e-9);
     assert!((f.visible_share - 0.5).abs() < 0.08, "{}", f.visible_share);
 }
@@ -128,18 +153,125 @@ fn noisy_partial_spheres_error_grows_as_share_drops() {
 #[test]
 #[ignore = "report numbers: cargo test -p cluster --release --test eval_sphere -- --ignored --nocapture"]
 fn report_diameter_error_by_visible_share() {
-    println!("share  median_mm  p90_mm  est_share  failed/200");
-    for (k, share) in [1.0, 0.8, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1]
-        .into_iter()
-        .enumerate()
-    {
-        let (med, p90, vis, failed) = errors(share, 0.005, 200, 100 + k as u64);
-        println!(
-            "{share:5.2}  {:9.2}  {:6.2}  {vis:9.3}  {failed}",
-            med * 1e3,
-            p90 * 1e3
-        );
+    println!("fit    share  median_mm  p90_mm  signed_mm  est_share  failed/200");
+    for (name, cfg) in [("free", free()), ("prior", SphereConfig::default())] {
+        for (k, share) in [1.0, 0.8, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.05]
+            .into_iter()
+            .enumerate()
+        {
+            let (med, p90, vis, failed, signed) =
+                errors_with(&cfg, share, 0.005, 200, 100 + k as u64);
+            println!(
+                "{name:5}  {share:5.2}  {:9.2}  {:6.2}  {:+9.2}  {vis:9.3}  {failed}",
+                med * 1e3,
+                p90 * 1e3,
+                signed * 1e3
+            );
+        }
     }
+}
+
+#[test]
+fn diameter_prior_removes_the_small_cap_bias_and_yields_to_the_data() {
+    // Small caps (share 0.1: half-angle 37°) under 5 mm noise: the free fit is biased and
+    // spread; the prior (75 ± 12 mm, truth 70-90 mm) brings the median error down.
+    let prior = SphereConfig::default();
+    assert!(
+        prior.prior_diameter_m.is_some(),
+        "the prior is on by default"
+    );
+    let (fm, fp90, _, ff, fs) = errors_with(&free(), 0.1, 0.005, 200, 21);
+    let (pm, pp90, _, pf, ps) = errors_with(&prior, 0.1, 0.005, 200, 21);
+    eprintln!(
+        "share 0.1: free median {fm:.4} p90 {fp90:.4} signed {fs:+.4} failed {ff}; \
+         prior median {pm:.4} p90 {pp90:.4} signed {ps:+.4} failed {pf}"
+    );
+    assert!(pm < 0.6 * fm, "prior {pm} vs free {fm}");
+    assert!(pp90 < fp90, "prior p90 {pp90} vs free {fp90}");
+    assert!(ps.abs() < 0.006, "prior signed median {ps}");
+    assert!(pf <= ff, "the prior should not lose fits: {pf} vs {ff}");
+    // A full sphere far from the prior (60 mm against 75 ± 12): the points win.
+    let mut rng = ChaCha8Rng::seed_from_u64(22);
+    let pts = cap(&mut rng, [0.0; 3], 0.03, std::f64::consts::PI, 300, 0.002);
+    let f = fit_sphere_with(&pts, &prior).unwrap();
+    assert!((f.diameter - 0.06).abs() < 0.0015, "{f:?}");
+    // Noise-free full sphere: the prior moves it by less than a micrometre.
+    let pts = cap(&mut rng, [1.0; 3], 0.03, std::f64::consts::PI, 300, 0.0);
+    let f = fit_sphere_with(&pts, &prior).unwrap();
+    assert!((f.diameter - 0.06).abs() < 1e-6, "{f:?}");
+}
+
+/// Like [`cap`], but the noise is range noise along the view axis −x (a scanner on the +x side
+/// looking at the cap around +x), `sigma` [m].
+fn cap_range_noise(
+    rng: &mut ChaCha8Rng,
+    c: [f64; 3],
+    r: f64,
+    theta: f64,
+    n: usize,
+    sigma: f64,
+) -> Vec<[f64; 3]> {
+    cap(rng, c, r, theta, n, 0.0)
+        .into_iter()
+        .map(|mut p| {
+            p[0] += sigma * gauss(rng);
+            p
+        })
+        .collect()
+}
+
+/// Median signed and median absolute diameter error [m] of `cfg` on range-noise caps.
+fn range_noise_errors(cfg: &SphereConfig, theta: f64, seed: u64) -> (f64, f64, usize) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut errs = Vec::new();
+    let mut failed = 0;
+    for _ in 0..150 {
+        let r = 0.035 + 0.01 * rng.random::<f64>();
+        let c = [rng.random::<f64>(), 2.0 + rng.random::<f64>(), 1.5];
+        let pts = cap_range_noise(&mut rng, c, r, theta, 140, 0.005);
+        match fit_sphere_with(&pts, cfg) {
+            Some(f) => errs.push(f.diameter - 2.0 * r),
+            None => failed += 1,
+        }
+    }
+    let signed = percentile(&mut errs.clone(), 0.5);
+    let mut abs: Vec<f64> = errs.iter().map(|e| e.abs()).collect();
+    (signed, percentile(&mut abs, 0.5), failed)
+}
+
+#[test]
+fn along_view_noise_model_removes_the_range_noise_bias() {
+    // The LiDAR case: a 41° cap seen from one side, 140 points, 5 mm range noise along the
+    // view axis. The point-to-sphere fit comes out ~25 mm small; the along-view model does not.
+    let theta = 41f64.to_radians();
+    let iso = SphereConfig {
+        prior_diameter_m: None,
+        ..Default::default()
+    };
+    let view = SphereConfig {
+        noise: NoiseModel::AlongView,
+        ..Default::default()
+    };
+    let (is, ia, ifail) = range_noise_errors(&iso, theta, 31);
+    let (vs, va, vfail) = range_noise_errors(&view, theta, 31);
+    eprintln!(
+        "41° cap, 5 mm range noise: isotropic signed {is:+.4} |err| {ia:.4} failed {ifail}; \
+         along-view signed {vs:+.4} |err| {va:.4} failed {vfail}"
+    );
+    assert!(is < -0.012, "the isotropic fit should show the bias: {is}");
+    assert!(vs.abs() < 0.005, "along-view signed median {vs}");
+    assert!(va < 0.5 * ia, "along-view |err| {va} vs isotropic {ia}");
+    assert!(vfail <= ifail + 2, "{vfail} vs {ifail}");
+    // Noise-free: the along-view refinement keeps the exact sphere.
+    let mut rng = ChaCha8Rng::seed_from_u64(32);
+    let pts = cap(&mut rng, [0.5, 2.0, 1.0], 0.04, theta, 200, 0.0);
+    let f = fit_sphere_with(&pts, &view).unwrap();
+    assert!((f.diameter - 0.08).abs() < 1e-4, "{f:?}");
+    // The pipeline uses the along-view model by default.
+    assert_eq!(
+        cluster::pipeline::DetectConfig::default().sphere.noise,
+        NoiseModel::AlongView
+    );
 }
 
 #[test]
@@ -210,7 +342,7 @@ fn degenerate_inputs_return_none() {
             &big,
             &SphereConfig {
                 max_diameter_m: 3.0,
-                ..Default::default()
+                ..free()
             }
         )
         .is_some()
