@@ -6,9 +6,10 @@
 //!    scikit-learn and Open3D on the same points (`benches/cluster/peers.py`).
 //! 2. Reflectance threshold + SOR + DBSCAN + features + splitting (+ FP thresholds) on a 5M-point
 //!    11-tree row: median of 5 (sphere fits off, they are beyond the thesis).
-//! 3. K-means (k = 2, 3, 4) on a 500-point cluster: median per call.
+//! 3. K-means (k = 2, 3, 4) on a 500-point cluster (two touching apples; and, for comparison
+//!    with earlier runs, the first 500 points of the row): median per call.
 //!
-//! Prints a table and writes `target/cluster-bench.json`.
+//! Prints a table and writes `$CARGO_TARGET_DIR/cluster-bench.json` (default `target/`).
 
 #[path = "scene/mod.rs"]
 mod scene;
@@ -220,25 +221,58 @@ fn main() {
 
     // 3. K-means on 500 points.
     if part("kmeans") {
-        let cl: Vec<[f64; 3]> = s2.cloud.xyz[..500]
+        // A real splitting case: two touching apples (r 4 cm, centres 7.5 cm apart), 250 points
+        // each on the caps facing the scanner, 3 mm noise, in UTM-like coordinates.
+        let mut state = 12345u64;
+        let mut u = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64) / (1u64 << 53) as f64
+        };
+        let mut pair: Vec<[f64; 3]> = Vec::with_capacity(500);
+        for a in 0..2 {
+            let c = [300_500.0 + 0.075 * a as f64, 4_611_000.0, 251.5];
+            for _ in 0..250 {
+                let cz = 1.0 - u() * 0.6;
+                let sn = (1.0 - cz * cz).sqrt();
+                let ph = u() * std::f64::consts::TAU;
+                let d = [sn * ph.cos(), -cz, sn * ph.sin()];
+                pair.push([0, 1, 2].map(|k| c[k] + 0.04 * d[k] + 0.003 * (u() - 0.5)));
+            }
+        }
+        let scatter: Vec<[f64; 3]> = s2.cloud.xyz[..500]
             .iter()
             .map(|p| p.map(f64::from))
             .collect();
-        for k in 2..=4 {
-            let reps = 2000;
-            let mut ts = Vec::new();
-            for r in 0..reps {
-                let t = Instant::now();
-                let m = kmeans(&cl, k, r as u64);
-                ts.push(t.elapsed().as_secs_f64());
-                std::hint::black_box(m);
+        for (name, cl) in [("apple pair", &pair), ("first 500 row points", &scatter)] {
+            for k in 2..=4 {
+                let reps = 2000;
+                let mut ts = Vec::new();
+                let mut iters = Vec::new();
+                for r in 0..reps {
+                    let t = Instant::now();
+                    let m = kmeans(cl, k, r as u64);
+                    ts.push(t.elapsed().as_secs_f64());
+                    iters.push(m.iterations as f64);
+                    std::hint::black_box(m);
+                }
+                let med = median(ts) * 1e6;
+                let it = median(iters);
+                println!("K-means 500 pts ({name}) k={k}: median {med:.1} µs, {it} iterations");
+                let key = if name == "apple pair" {
+                    "pair"
+                } else {
+                    "scatter"
+                };
+                report.insert(format!("kmeans500_{key}_k{k}_us"), med.into());
             }
-            let med = median(ts) * 1e6;
-            println!("K-means 500 pts k={k}: median {med:.1} µs");
-            report.insert(format!("kmeans500_k{k}_us"), med.into());
         }
     }
-    let path = root.join("target/cluster-bench.json");
+    let path = std::env::var_os("CARGO_TARGET_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| root.join("target"))
+        .join("cluster-bench.json");
     let _ = std::fs::write(
         &path,
         serde_json::to_vec_pretty(&report).unwrap_or_default(),
