@@ -1,8 +1,9 @@
 //! `fruitcloud decode` on the real captures in `../shared/data/real`: the CSV contract (header and
 //! columns), per-point parity with velodyne_decoder 3.1.0 (the peer in the test venv), the `--json`
-//! summary, model detection on the 0x21-labelled VLP-16, plausible HDL-32E and VeloView frames,
-//! LAS / PLY / NPY outputs read back, `--frames`, dual return from the real MCAP, identical bytes
-//! across runs, and bad inputs (exit 1, the byte offset in the message, no output file left).
+//! summary, a pcapng written by scapy decoding like the pcap, model detection on the 0x21-labelled
+//! VLP-16, plausible HDL-32E and VeloView frames, LAS / PLY / NPY outputs read back, `--frames`,
+//! dual return from the real MCAP, identical bytes across runs, and bad inputs (exit 1, the byte
+//! offset in the message, no output file left).
 
 mod support;
 
@@ -471,6 +472,56 @@ fn same_input_gives_identical_bytes_and_mcap_equals_pcap() {
     assert_eq!(s["container"], "mcap");
     assert_eq!(s["mcap_messages"], 21);
     assert!(std::fs::read(&a).unwrap() == std::fs::read(&m).unwrap());
+}
+
+/// The real GRAP capture rewritten as pcapng by a third-party writer (scapy's `PcapNgWriter`,
+/// in the test venv): section header, interface description and enhanced packet blocks written
+/// by another implementation decode to exactly the rows of the classic pcap.
+#[test]
+fn pcapng_written_by_scapy_decodes_like_the_pcap() {
+    let Some(py) = support::peer_python(&["scapy"]) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let pcap = support::shared_data(GRAP);
+    let ng = dir.path().join("grap.pcapng");
+    let script = "import sys\n\
+from scapy.utils import PcapReader, PcapNgWriter\n\
+w = PcapNgWriter(sys.argv[2])\n\
+n = 0\n\
+for pkt in PcapReader(sys.argv[1]):\n    w.write(pkt)\n    n += 1\n\
+w.close()\n\
+print(n)\n";
+    let out = Command::new(&py)
+        .args(["-c", script, p(&pcap), p(&ng)])
+        .output()
+        .expect("run scapy");
+    assert!(
+        out.status.success(),
+        "scapy: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let written: usize = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+    // A pcapng starts with a section header block (type 0x0A0D0D0A).
+    assert_eq!(&std::fs::read(&ng).unwrap()[..4], &[0x0a, 0x0d, 0x0d, 0x0a]);
+    let [a, b]: [PathBuf; 2] = ["pcap.csv", "pcapng.csv"].map(|n| dir.path().join(n));
+    let (sa, _) = decode_json(&pcap, &["-o", p(&a)]);
+    let (sb, _) = decode_json(&ng, &["-o", p(&b)]);
+    assert_eq!(sb["container"], "pcapng");
+    assert_eq!(sa["points"], sb["points"]);
+    assert_eq!(sa["points"], 403_495);
+    assert_eq!(
+        sb["records"].as_u64(),
+        Some(written as u64),
+        "every block read"
+    );
+    assert_eq!(sa["data_packets"], sb["data_packets"]);
+    assert_eq!(sa["position_packets"], sb["position_packets"]);
+    assert_eq!(sa["utc_start"], sb["utc_start"]);
+    assert!(
+        std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+        "pcapng rows differ from the pcap's"
+    );
 }
 
 #[test]
