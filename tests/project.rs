@@ -561,3 +561,207 @@ fn rgbd_prepare_and_locate() {
         assert!(dist < sp.radius * 0.5, "box {k}: centroid {dist} m off");
     }
 }
+
+/// A small photo set from `fruitcloud simulate --cameras` (1 tree, 320×213, 3 pitches, SfM
+/// voxels of 7 mm so the cloud stays small): photos, masks with sidecar scores and injected
+/// segmenter errors, cameras in four formats, sfm/cloud.ply, gt/annotations.
+fn simulate_photo_set(dir: &Path, seed: &str) -> PathBuf {
+    let out = dir.join(format!("sim{seed}"));
+    let toml = dir.join("sim.toml");
+    std::fs::write(
+        &toml,
+        "[simulate.sfm]\nwrite_txt = false\nspacing_m = 0.007\n\
+         [simulate.cameras]\npitches_deg = [-10.0, 5.0, 20.0]\n",
+    )
+    .unwrap();
+    let o = bin()
+        .args(["simulate", "--cameras", "--trees", "1", "--seed", seed])
+        .args(["--resolution", "320x213", "--false-blobs", "3", "--config"])
+        .arg(&toml)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+fn project_sim(sim: &Path, cameras: &str, extra: &[&str]) -> Value {
+    ok_json(
+        &bin()
+            .current_dir(sim)
+            .args(["project", "--cameras", cameras, "--masks", "masks"])
+            .args([
+                "--cloud",
+                "sfm/cloud.ply",
+                "--gt",
+                "gt/annotations",
+                "--json",
+            ])
+            .args(extra)
+            .output()
+            .unwrap(),
+    )
+}
+
+/// The simulator's photo set: its COLMAP text, COLMAP binary, Metashape XML and Bundler camera
+/// files (Bundler's image list found beside the .out) give byte-identical detections in both
+/// variants, with metrics against the simulator's ground truth; `fruitcloud train --sfm` fits
+/// the 4- and 6-feature SVMs on a second simulated orchard, and `--fp-model` uses them.
+#[test]
+fn simulated_photo_set_camera_formats_metrics_and_train_sfm() {
+    let d = tempfile::tempdir().unwrap();
+    let test = simulate_photo_set(d.path(), "1");
+    let mut metrics = Vec::new();
+    for preset in ["paper", "reference"] {
+        let mut first: Option<Vec<u8>> = None;
+        for cams in [
+            "cameras/colmap",
+            "cameras/colmap_bin",
+            "cameras/metashape.xml",
+            "cameras/bundler.out",
+        ] {
+            let v = project_sim(
+                &test,
+                cams,
+                &["--preset", preset, "--fp-model", "none", "-o", "d.json"],
+            );
+            let bytes = std::fs::read(test.join("d.json")).unwrap();
+            match &first {
+                None => {
+                    metrics.push(v["metrics"].clone());
+                    first = Some(bytes);
+                }
+                Some(f) => assert!(f == &bytes, "{preset}: {cams} differs from COLMAP text"),
+            }
+        }
+    }
+    // Both variants find fruit: real detections against the simulator's boxes, not noise.
+    for m in &metrics {
+        support::assert_has_keys(m, &["dr", "recall", "precision", "fpr", "mdr", "f1"]);
+        assert!(m["tp"].as_u64().unwrap() > 0, "{m}");
+        assert!(m["recall"].as_f64().unwrap() > 0.3, "{m}");
+    }
+    // The reference code's "either" association leaves fewer duplicates than the paper's IoU.
+    assert!(
+        metrics[1]["md"].as_u64() <= metrics[0]["md"].as_u64(),
+        "{metrics:?}"
+    );
+
+    // train --sfm on another orchard (seed 2), then project with the fitted models.
+    let train = simulate_photo_set(d.path(), "2");
+    let fit = |features: &str, out: &str| {
+        ok_json(
+            &bin()
+                .current_dir(&train)
+                .args(["train", "--sfm", "--features", features])
+                .args([
+                    "--cloud",
+                    "sfm/cloud.ply",
+                    "--cameras",
+                    "cameras/colmap_bin",
+                ])
+                .args(["--masks", "masks", "--gt", "gt/annotations", "--json", "-o"])
+                .arg(d.path().join(out))
+                .output()
+                .unwrap(),
+        )
+    };
+    let r4 = fit("paper", "fp4.json");
+    assert_eq!(
+        r4["features"],
+        serde_json::json!(["P", "V", "V_per_P", "psi"])
+    );
+    let n = r4["report"]["samples"].as_u64().unwrap();
+    let f = r4["report"]["fruits"].as_u64().unwrap();
+    assert!(f > 0 && f < n, "{}", r4["report"]);
+    let m4 = read(d.path().join("fp4.json"));
+    assert_eq!(m4["feature_names"], r4["features"]);
+    assert_eq!(m4["provenance"]["n_samples"], n);
+    assert_eq!(m4["provenance"]["notes"]["projection_variant"], "paper");
+    assert!(
+        m4["provenance"]["notes"]["sets"][0]["name"]
+            .as_str()
+            .unwrap()
+            .contains("cloud.ply")
+    );
+    let r6 = fit("reference", "fp6.json");
+    assert_eq!(r6["features"].as_array().unwrap().len(), 6);
+    for (model, preset) in [("fp4.json", "paper"), ("fp6.json", "paper")] {
+        let p = d.path().join(model);
+        let none = project_sim(
+            &test,
+            "cameras/colmap_bin",
+            &["--preset", preset, "--fp-model", "none", "-o", "n.json"],
+        );
+        let v = project_sim(
+            &test,
+            "cameras/colmap_bin",
+            &[
+                "--preset",
+                preset,
+                "--fp-model",
+                p.to_str().unwrap(),
+                "-o",
+                "m.json",
+            ],
+        );
+        // The filter removes detections, and what it removes is mostly false positives.
+        let removed = v["summary"]["fp_removed"].as_u64().unwrap();
+        assert!(removed > 0, "{model}: {}", v["summary"]);
+        let tp_lost =
+            none["metrics"]["tp"].as_u64().unwrap() - v["metrics"]["tp"].as_u64().unwrap();
+        let fp_gone =
+            none["metrics"]["fp"].as_u64().unwrap() - v["metrics"]["fp"].as_u64().unwrap();
+        assert!(fp_gone > tp_lost, "{model}: FP −{fp_gone}, TP −{tp_lost}");
+        assert!(
+            v["metrics"]["precision"].as_f64() > none["metrics"]["precision"].as_f64(),
+            "{model}"
+        );
+    }
+    // Bad input: one --cameras for two --cloud; --count with --sfm; an unknown feature.
+    let o = bin()
+        .current_dir(&train)
+        .args([
+            "train",
+            "--sfm",
+            "--cloud",
+            "sfm/cloud.ply",
+            "--cloud",
+            "sfm/cloud.ply",
+        ])
+        .args(["--gt", "gt/annotations", "--gt", "gt/annotations"])
+        .args([
+            "--cameras",
+            "cameras/colmap",
+            "--masks",
+            "masks",
+            "-o",
+            "x.json",
+        ])
+        .output()
+        .unwrap();
+    assert!(err_text(&o).contains("one of each per photo set"));
+    let o = bin()
+        .current_dir(&train)
+        .args([
+            "train",
+            "--sfm",
+            "--features",
+            "P,colour",
+            "--cloud",
+            "sfm/cloud.ply",
+        ])
+        .args([
+            "--gt",
+            "gt/annotations",
+            "--cameras",
+            "cameras/colmap",
+            "--masks",
+            "masks",
+        ])
+        .args(["-o", "x.json"])
+        .output()
+        .unwrap();
+    assert!(err_text(&o).contains("colour"));
+}

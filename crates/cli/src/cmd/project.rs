@@ -182,3 +182,114 @@ pub fn run(args: Args) -> Result<()> {
     }
     args.common.emit(&summary)
 }
+
+/// The `--sfm` flags of `fruitcloud train` (flattened into its `Args`): fit the P7 false-positive
+/// SVM from annotated photo sets, one `--cameras` and `--masks` per `--cloud` / `--gt`.
+#[derive(clap::Args, Debug)]
+pub struct TrainSfmArgs {
+    /// Train the SfM (P7) false-positive SVM instead of the LiDAR models: each --cloud is an
+    /// SfM cloud with its --cameras, --masks and --gt.
+    #[arg(long)]
+    pub sfm: bool,
+    /// With --sfm: the cameras of each --cloud (COLMAP dir, Metashape .xml, Bundler .out).
+    #[arg(long = "cameras", value_name = "PATH", requires = "sfm")]
+    pub cameras: Vec<PathBuf>,
+    /// With --sfm: the masks of each --cloud (PNG label dir, COCO JSON, VIA CSV/JSON).
+    #[arg(long = "masks", value_name = "DIR", requires = "sfm")]
+    pub masks: Vec<PathBuf>,
+    /// With --sfm: features, `paper` (P, V, V/P, Ψ; default), `reference` (the code's 6) or a
+    /// comma-separated list of P, V, psi, max_score, mean_detections, V_per_P.
+    #[arg(long, value_name = "SET", requires = "sfm")]
+    pub features: Option<String>,
+    /// With --sfm: the projection variant the training detections come from: paper (default)
+    /// or reference — train with the variant you will run `fruitcloud project` with.
+    #[arg(long = "sfm-preset", value_name = "NAME", requires = "sfm")]
+    pub preset: Option<String>,
+    /// With --sfm: box constraint C (default 0.35).
+    #[arg(long = "svm-c", value_name = "C", requires = "sfm")]
+    pub c: Option<f64>,
+}
+
+/// `fruitcloud train --sfm`: glue for `project::fp_train::train_fp_model`; writes a
+/// `cluster::svm::LinearModel` JSON that `fruitcloud project --fp-model` reads.
+pub fn train_sfm(
+    args: &TrainSfmArgs,
+    clouds: &[PathBuf],
+    gts: &[PathBuf],
+    output: &std::path::Path,
+    common: &Common,
+) -> Result<()> {
+    use project::fp_train::{FpTrainConfig, TrainSet, feature_set, train_fp_model};
+    anyhow::ensure!(
+        args.cameras.len() == clouds.len()
+            && args.masks.len() == clouds.len()
+            && gts.len() == clouds.len(),
+        "--sfm: {} --cloud, {} --cameras, {} --masks, {} --gt: give one of each per photo set",
+        clouds.len(),
+        args.cameras.len(),
+        args.masks.len(),
+        gts.len()
+    );
+    let mut cfg: ProjectConfig = match args.preset.as_deref() {
+        None => common.section("project")?,
+        Some("paper") => ProjectConfig::paper(),
+        Some("reference") => ProjectConfig::reference(),
+        Some(o) => anyhow::bail!("--sfm-preset {o:?}: expected paper or reference"),
+    };
+    cfg.fit_spheres = false;
+    let mut tcfg: FpTrainConfig = common.section("train_sfm")?;
+    if let Some(f) = &args.features {
+        tcfg.features = f.clone();
+    }
+    if let Some(c) = args.c {
+        tcfg.c = c;
+    }
+    let names = feature_set(&tcfg.features).context("--features")?;
+    let mut data = Vec::new();
+    for (((c, g), cam), m) in clouds.iter().zip(gts).zip(&args.cameras).zip(&args.masks) {
+        let masks =
+            project::mask::open(m).with_context(|| format!("opening masks {}", m.display()))?;
+        let cams = project::camera::read(cam, None, &|name| masks.size(image_stem(name)))
+            .with_context(|| format!("reading cameras {}", cam.display()))?;
+        let cloud =
+            pointcloud::io::read(c, None).with_context(|| format!("reading {}", c.display()))?;
+        let gt = pointcloud::gt::read_annotations(g)
+            .with_context(|| format!("reading ground truth {}", g.display()))?;
+        data.push((c.display().to_string(), cloud, cams, masks, gt));
+    }
+    let sets: Vec<TrainSet<'_>> = data
+        .iter()
+        .map(|(name, cloud, cams, masks, gt)| TrainSet {
+            name: name.clone(),
+            cloud,
+            cameras: &cams.cameras,
+            masks: masks.as_ref(),
+            gt,
+        })
+        .collect();
+    let sp = crate::common::spinner("projecting and training");
+    let (model, report) = train_fp_model(&sets, &cfg, &names, tcfg.c, tcfg.min_share)
+        .context("fitting the false-positive SVM")?;
+    sp.finish_and_clear();
+    let text = serde_json::to_string_pretty(&model)?;
+    pointcloud::atomic::write_bytes(output, text.as_bytes())?;
+    crate::say!(
+        "trained the {}-feature SfM FP SVM ({}) on {} photo sets: {} detections, {} fruits; training accuracy {:.3} → {}",
+        names.len(),
+        names.join(", "),
+        sets.len(),
+        report.samples,
+        report.fruits,
+        report.train_accuracy,
+        output.display()
+    );
+    common.emit(&json!({
+        "command": "train",
+        "mode": "sfm",
+        "output": output,
+        "features": names,
+        "projection_variant": cfg.variant(),
+        "report": report,
+        "model": model,
+    }))
+}

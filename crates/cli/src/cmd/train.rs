@@ -12,7 +12,8 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:\n  \
 fruitcloud train --cloud T01.las --gt T01_gt/ --cloud T02.las --gt T02_gt/ -o models.json\n  \
-fruitcloud train --cloud T01.las --gt T01_gt/ --count cascade --label-rule min-points -o m.json")]
+fruitcloud train --cloud T01.las --gt T01_gt/ --count cascade --label-rule min-points -o m.json\n  \
+fruitcloud train --sfm --cloud sfm/cloud.ply --cameras cameras/colmap --masks masks/ --gt gt/annotations -o fp4.json")]
 pub struct Args {
     /// Annotated clouds (one per tree), each followed by its --gt.
     #[arg(long = "cloud", required = true, value_name = "CLOUD")]
@@ -30,12 +31,22 @@ pub struct Args {
     #[arg(short, long, value_name = "M.json")]
     output: PathBuf,
     #[command(flatten)]
+    sfm: crate::cmd::project::TrainSfmArgs,
+    #[command(flatten)]
     common: Common,
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     args.common.init()?;
+    if args.sfm.sfm {
+        anyhow::ensure!(
+            args.count.is_none() && args.label_rule.is_none(),
+            "--count and --label-rule train the LiDAR models; they do not apply with --sfm"
+        );
+        let (s, c, g, o) = (&args.sfm, &args.clouds, &args.gts, &args.output);
+        return crate::cmd::project::train_sfm(s, c, g, o, &args.common);
+    }
     anyhow::ensure!(
         args.clouds.len() == args.gts.len(),
         "{} --cloud but {} --gt: give one ground truth per cloud",

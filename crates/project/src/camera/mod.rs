@@ -216,8 +216,27 @@ pub fn read(
                 None => {
                     let dir = path.parent().unwrap_or(std::path::Path::new("."));
                     let stem = path.file_stem().unwrap_or_default().to_string_lossy();
-                    let a = dir.join(format!("{stem}.list.txt"));
-                    if a.exists() { a } else { dir.join("list.txt") }
+                    // Bundler's own `list.txt`, and the `<stem>.list.txt` / `<stem>_list.txt`
+                    // that exporters (and `fruitcloud simulate`) write beside `<stem>.out`.
+                    let tried = [
+                        dir.join(format!("{stem}.list.txt")),
+                        dir.join(format!("{stem}_list.txt")),
+                        dir.join("list.txt"),
+                    ];
+                    match tried.iter().find(|p| p.exists()) {
+                        Some(p) => p.clone(),
+                        None => {
+                            return Err(Error::Invalid(format!(
+                                "{}: no image list beside it (tried {}); give --bundler-list",
+                                path.display(),
+                                tried
+                                    .iter()
+                                    .map(|p| p.display().to_string())
+                                    .collect::<Vec<_>>()
+                                    .join(", ")
+                            )));
+                        }
+                    }
                 }
             };
             bundler::read_out(path, &list, image_size)
