@@ -650,7 +650,7 @@ fn georeference_capture<'py>(
             serde_json::to_value(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))?;
         let over: serde_json::Value = serde_json::from_str(j)
             .map_err(|e| PyValueError::new_err(format!("invalid georef config: {e}")))?;
-        merge_json(&mut base, over);
+        pointcloud::config::merge(&mut base, over);
         cfg = serde_json::from_value(base)
             .map_err(|e| PyValueError::new_err(format!("invalid georef config: {e}")))?;
     }
@@ -667,23 +667,6 @@ fn georeference_capture<'py>(
     })?;
     let (cloud, summary) = result;
     Ok((cloud_to_dict(py, cloud)?, to_json(&summary)?))
-}
-
-/// Recursively merges `over` into `base` (objects merge by key; anything else replaces).
-fn merge_json(base: &mut serde_json::Value, over: serde_json::Value) {
-    match (base, over) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
-            for (k, v) in o {
-                match b.get_mut(&k) {
-                    Some(slot) => merge_json(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (b, o) => *b = o,
-    }
 }
 
 fn project_err(e: project::Error) -> PyErr {
@@ -965,7 +948,7 @@ fn simulate(
             serde_json::to_value(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))?;
         let over: serde_json::Value = serde_json::from_str(j)
             .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
-        merge_json(&mut base, over);
+        pointcloud::config::merge(&mut base, over);
         cfg = serde_json::from_value(base)
             .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
     }
