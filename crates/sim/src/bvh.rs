@@ -1,6 +1,15 @@
 //! A bounding-volume hierarchy over the scene primitives, built with a binned surface-area
 //! heuristic and traversed front to back for the nearest hit. Purpose-built for the orchard:
 //! ~10⁵ small primitives, 10⁷-10⁸ rays per pass.
+//!
+//! Speed (every LiDAR firing and camera pixel goes through here): nodes are 32 bytes (f32
+//! bounds rounded outwards, so the f64 slab test on them never rejects a box the exact bounds
+//! would keep, and the hits are those of the exact hierarchy); a ray's inverse direction and
+//! near/far planes are computed once; children are visited nearest first and the far child is
+//! pushed with its entry distance, so a popped node beyond the nearest hit so far is skipped
+//! without a new slab test; candidates get the cheap `t`-only test ([`Shape::hit_t`]) and only
+//! the winner its normal and edge distance ([`Shape::hit_at`]). Shadow rays stop at the first
+//! occluder ([`Bvh::first_hit`]).
 
 use crate::geometry::{Hit, Ray, Shape};
 use crate::vec3::V3;
@@ -14,14 +23,67 @@ pub struct Prim {
     pub object: u32,
 }
 
+/// A node: f32 bounds `[lo.x, lo.y, lo.z, hi.x, hi.y, hi.z]` rounded outwards.
 #[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
 struct Node {
-    lo: V3,
-    hi: V3,
+    b: [f32; 6],
     /// Leaf: first primitive; interior: index of the right child (the left one follows).
     index: u32,
     /// Leaf: number of primitives (> 0); interior: 0.
     count: u32,
+}
+
+/// The largest f32 ≤ `v`.
+fn f32_down(v: f64) -> f32 {
+    let f = v as f32;
+    if f64::from(f) > v { f.next_down() } else { f }
+}
+
+/// The smallest f32 ≥ `v`.
+fn f32_up(v: f64) -> f32 {
+    let f = v as f32;
+    if f64::from(f) < v { f.next_up() } else { f }
+}
+
+/// Per-ray constants of the slab test.
+struct RayPre {
+    o: [f64; 3],
+    inv: [f64; 3],
+    /// Index in `Node::b` of the plane entered first / left last, per axis.
+    near: [usize; 3],
+    far: [usize; 3],
+}
+
+impl RayPre {
+    #[inline]
+    fn new(ray: &Ray) -> RayPre {
+        let inv = [1.0 / ray.d.x, 1.0 / ray.d.y, 1.0 / ray.d.z];
+        let near = [0, 1, 2].map(|k| if inv[k] >= 0.0 { k } else { k + 3 });
+        RayPre {
+            o: ray.o.to_array(),
+            inv,
+            near,
+            far: near.map(|k| (k + 3) % 6),
+        }
+    }
+
+    /// The entry distance into `n` within `(t_min, t_max)`, or `None`.
+    #[inline(always)]
+    fn slab(&self, n: &Node, t_min: f64, t_max: f64) -> Option<f64> {
+        let b = &n.b;
+        let e = |k: usize, i: usize| (f64::from(b[i]) - self.o[k]) * self.inv[k];
+        // f64::max / min drop a NaN (0·∞ on a face), leaving the interval unchanged.
+        let t0 = t_min
+            .max(e(0, self.near[0]))
+            .max(e(1, self.near[1]))
+            .max(e(2, self.near[2]));
+        let t1 = t_max
+            .min(e(0, self.far[0]))
+            .min(e(1, self.far[1]))
+            .min(e(2, self.far[2]));
+        (t0 <= t1).then_some(t0)
+    }
 }
 
 /// The hierarchy; owns its (reordered) primitives.
@@ -42,6 +104,8 @@ pub struct TraceHit {
 
 const LEAF_MAX: usize = 4;
 const BINS: usize = 16;
+/// Depth below which splits are median splits (≤ 32 more levels for 2³² primitives).
+const MAX_SAH_DEPTH: usize = 30;
 
 fn area(lo: V3, hi: V3) -> f64 {
     let e = hi - lo;
@@ -60,7 +124,7 @@ impl Bvh {
         let mut idx: Vec<u32> = (0..n as u32).collect();
         let mut nodes = Vec::with_capacity(2 * n / LEAF_MAX + 1);
         if n > 0 {
-            build_rec(&mut nodes, &mut idx, 0, n, &bounds, &cents);
+            build_rec(&mut nodes, &mut idx, 0, n, &bounds, &cents, 0);
         }
         let prims = idx.iter().map(|&i| prims[i as usize]).collect();
         Bvh { nodes, prims }
@@ -73,43 +137,93 @@ impl Bvh {
 
     /// Bounds of everything, or `None` when empty.
     pub fn bounds(&self) -> Option<(V3, V3)> {
-        self.nodes.first().map(|n| (n.lo, n.hi))
+        self.nodes.first().map(|n| {
+            let b = n.b.map(f64::from);
+            (V3::new(b[0], b[1], b[2]), V3::new(b[3], b[4], b[5]))
+        })
     }
 
     /// The nearest hit with `t` in `(t_min, t_max)`.
     pub fn trace(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<TraceHit> {
-        if self.nodes.is_empty() {
-            return None;
-        }
-        let inv = V3::new(1.0 / ray.d.x, 1.0 / ray.d.y, 1.0 / ray.d.z);
-        let mut best: Option<TraceHit> = None;
+        let pre = RayPre::new(ray);
+        let mut best = None;
         let mut t_far = t_max;
-        let mut stack = [0u32; 64];
+        self.walk(&pre, t_min, &mut t_far, |p, t_far| {
+            if let Some(t) = self.prims[p].shape.hit_t(ray, t_min, *t_far) {
+                *t_far = t;
+                best = Some(p as u32);
+            }
+            false
+        });
+        best.map(|p| TraceHit {
+            hit: self.prims[p as usize].shape.hit_at(ray, t_far),
+            prim: p,
+        })
+    }
+
+    /// True when anything lies on the ray with `t` in `(t_min, t_max)` (any hit, for shadow
+    /// rays): stops at the first intersection found.
+    pub fn occluded(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
+        self.first_hit(ray, t_min, t_max, |_| true).is_some()
+    }
+
+    /// The index of some primitive hit by the ray with `t` in `(t_min, t_max)` for which
+    /// `accept` holds (not necessarily the nearest: the first found, children nearest first).
+    pub fn first_hit(
+        &self,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        accept: impl Fn(&Prim) -> bool,
+    ) -> Option<u32> {
+        let pre = RayPre::new(ray);
+        let mut found = None;
+        let mut t_far = t_max;
+        self.walk(&pre, t_min, &mut t_far, |p, t_far| {
+            let prim = &self.prims[p];
+            if prim.shape.hit_t(ray, t_min, *t_far).is_some() && accept(prim) {
+                found = Some(p as u32);
+                return true;
+            }
+            false
+        });
+        found
+    }
+
+    /// Visits the leaves the ray enters within `(t_min, t_far)`, nearest child first, calling
+    /// `leaf(primitive, &mut t_far)` per primitive (it may shrink `t_far`; `true` stops).
+    #[inline(always)]
+    fn walk(
+        &self,
+        pre: &RayPre,
+        t_min: f64,
+        t_far: &mut f64,
+        mut leaf: impl FnMut(usize, &mut f64) -> bool,
+    ) {
+        if self.nodes.is_empty() || pre.slab(&self.nodes[0], t_min, *t_far).is_none() {
+            return;
+        }
+        let mut stack = [(0u32, 0f64); 64];
         let mut sp = 0usize;
         let mut node = 0u32;
-        slab(&self.nodes[0], ray, inv, t_min, t_far)?;
         loop {
             let nd = &self.nodes[node as usize];
             if nd.count > 0 {
                 let s = nd.index as usize;
-                for (k, p) in self.prims[s..s + nd.count as usize].iter().enumerate() {
-                    if let Some(h) = p.shape.intersect(ray, t_min, t_far) {
-                        t_far = h.t;
-                        best = Some(TraceHit {
-                            hit: h,
-                            prim: (s + k) as u32,
-                        });
+                for p in s..s + nd.count as usize {
+                    if leaf(p, t_far) {
+                        return;
                     }
                 }
             } else {
                 let l = node + 1;
                 let r = nd.index;
-                let tl = slab(&self.nodes[l as usize], ray, inv, t_min, t_far);
-                let tr = slab(&self.nodes[r as usize], ray, inv, t_min, t_far);
+                let tl = pre.slab(&self.nodes[l as usize], t_min, *t_far);
+                let tr = pre.slab(&self.nodes[r as usize], t_min, *t_far);
                 match (tl, tr) {
                     (Some(a), Some(b)) => {
-                        let (near, far) = if a <= b { (l, r) } else { (r, l) };
-                        stack[sp] = far;
+                        let (near, far, tf) = if a <= b { (l, r, b) } else { (r, l, a) };
+                        stack[sp] = (far, tf);
                         sp += 1;
                         node = near;
                         continue;
@@ -125,90 +239,20 @@ impl Bvh {
                     (None, None) => {}
                 }
             }
-            // Pop, skipping nodes now beyond the nearest hit.
+            // Pop, skipping nodes entered beyond the nearest hit so far.
             loop {
                 if sp == 0 {
-                    return best;
+                    return;
                 }
                 sp -= 1;
-                let cand = stack[sp];
-                if slab(&self.nodes[cand as usize], ray, inv, t_min, t_far).is_some() {
+                let (cand, t_in) = stack[sp];
+                if t_in <= *t_far {
                     node = cand;
                     break;
                 }
             }
         }
     }
-
-    /// True when anything lies on the ray with `t` in `(t_min, t_max)` (any hit, for shadow
-    /// rays): stops at the first intersection found.
-    pub fn occluded(&self, ray: &Ray, t_min: f64, t_max: f64) -> bool {
-        self.first_hit(ray, t_min, t_max, &|_| true).is_some()
-    }
-
-    /// The index of some primitive hit by the ray with `t` in `(t_min, t_max)` for which
-    /// `accept` holds (not necessarily the nearest).
-    pub fn first_hit(
-        &self,
-        ray: &Ray,
-        t_min: f64,
-        t_max: f64,
-        accept: &dyn Fn(&Prim) -> bool,
-    ) -> Option<u32> {
-        if self.nodes.is_empty() {
-            return None;
-        }
-        let inv = V3::new(1.0 / ray.d.x, 1.0 / ray.d.y, 1.0 / ray.d.z);
-        let mut stack = [0u32; 64];
-        let mut sp = 1usize;
-        while sp > 0 {
-            sp -= 1;
-            let at = stack[sp];
-            let nd = &self.nodes[at as usize];
-            if slab(nd, ray, inv, t_min, t_max).is_none() {
-                continue;
-            }
-            if nd.count > 0 {
-                let s = nd.index as usize;
-                for (k, p) in self.prims[s..s + nd.count as usize].iter().enumerate() {
-                    if p.shape.intersect(ray, t_min, t_max).is_some() && accept(p) {
-                        return Some((s + k) as u32);
-                    }
-                }
-            } else {
-                stack[sp] = nd.index;
-                stack[sp + 1] = at + 1;
-                sp += 2;
-            }
-        }
-        None
-    }
-}
-
-#[inline]
-fn slab(n: &Node, ray: &Ray, inv: V3, t_min: f64, t_max: f64) -> Option<f64> {
-    let mut t0 = t_min;
-    let mut t1 = t_max;
-    for k in 0..3 {
-        let o = ray.o.get(k);
-        let i = inv.get(k);
-        let mut a = (n.lo.get(k) - o) * i;
-        let mut b = (n.hi.get(k) - o) * i;
-        if a > b {
-            std::mem::swap(&mut a, &mut b);
-        }
-        // NaN (0·∞ on a face) compares false and leaves the interval unchanged.
-        if a > t0 {
-            t0 = a;
-        }
-        if b < t1 {
-            t1 = b;
-        }
-        if t0 > t1 {
-            return None;
-        }
-    }
-    Some(t0)
 }
 
 fn build_rec(
@@ -218,6 +262,7 @@ fn build_rec(
     end: usize,
     bounds: &[(V3, V3)],
     cents: &[V3],
+    depth: usize,
 ) -> u32 {
     let me = nodes.len() as u32;
     let mut lo = V3::new(f64::INFINITY, f64::INFINITY, f64::INFINITY);
@@ -232,8 +277,14 @@ fn build_rec(
         chi = chi.max(cents[i as usize]);
     }
     nodes.push(Node {
-        lo,
-        hi,
+        b: [
+            f32_down(lo.x),
+            f32_down(lo.y),
+            f32_down(lo.z),
+            f32_up(hi.x),
+            f32_up(hi.y),
+            f32_up(hi.z),
+        ],
         index: start as u32,
         count: (end - start) as u32,
     });
@@ -251,7 +302,13 @@ fn build_rec(
         2
     };
     let (c0, c1) = (clo.get(axis), chi.get(axis));
-    let mid = match sah_split(idx, start, end, axis, c0, c1, bounds, cents) {
+    // Deep in the tree, median splits bound the depth (the traversal stack holds 64 nodes).
+    let sah = if depth < MAX_SAH_DEPTH {
+        sah_split(idx, start, end, axis, c0, c1, bounds, cents)
+    } else {
+        None
+    };
+    let mid = match sah {
         Some(m) => m,
         None => {
             idx[start..end].sort_by(|&a, &b| {
@@ -263,8 +320,8 @@ fn build_rec(
             start + n / 2
         }
     };
-    build_rec(nodes, idx, start, mid, bounds, cents);
-    let right = build_rec(nodes, idx, mid, end, bounds, cents);
+    build_rec(nodes, idx, start, mid, bounds, cents, depth + 1);
+    let right = build_rec(nodes, idx, mid, end, bounds, cents, depth + 1);
     let node = &mut nodes[me as usize];
     node.index = right;
     node.count = 0;

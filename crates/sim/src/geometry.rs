@@ -99,15 +99,22 @@ impl Shape {
         (lo + hi) * 0.5
     }
 
-    /// The nearest intersection with `t` in `(t_min, t_max)`.
+    /// The nearest intersection with `t` in `(t_min, t_max)`: [`Shape::hit_t`] then
+    /// [`Shape::hit_at`].
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<Hit> {
+        self.hit_t(ray, t_min, t_max).map(|t| self.hit_at(ray, t))
+    }
+
+    /// The ray parameter of the nearest intersection with `t` in `(t_min, t_max)`, without the
+    /// normal and edge distance (the cheap test run on every candidate during traversal).
+    #[inline]
+    pub fn hit_t(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<f64> {
         match *self {
             Shape::Sphere { c, r } => {
                 let oc = ray.o - c;
                 let b = oc.dot(ray.d);
-                let oc2 = oc.dot(oc);
-                let disc = b * b - (oc2 - r * r);
+                let disc = b * b - (oc.dot(oc) - r * r);
                 if disc < 0.0 {
                     return None;
                 }
@@ -116,23 +123,9 @@ impl Shape {
                 if t <= t_min {
                     t = -b + s;
                 }
-                if t <= t_min || t >= t_max {
-                    return None;
-                }
-                let p = ray.o + ray.d * t;
-                let mut n = (p - c) * (1.0 / r);
-                if n.dot(ray.d) > 0.0 {
-                    n = -n;
-                }
-                // Impact parameter = distance of the centre from the ray line.
-                let impact = (oc2 - b * b).max(0.0).sqrt();
-                Some(Hit {
-                    t,
-                    n,
-                    d_edge: (r - impact).max(0.0),
-                })
+                (t > t_min && t < t_max).then_some(t)
             }
-            Shape::Disc { c, n, r, bend } => {
+            Shape::Disc { c, n, r, .. } => {
                 let denom = n.dot(ray.d);
                 if denom.abs() < 1e-9 {
                     return None;
@@ -141,28 +134,13 @@ impl Shape {
                 if t <= t_min || t >= t_max {
                     return None;
                 }
-                let p = ray.o + ray.d * t;
-                let q = p - c;
-                let qn = q.norm();
-                if qn > r {
+                let q = ray.o + ray.d * t - c;
+                let qq = q.dot(q);
+                // Cheap reject well outside the rim; the exact test on the rim as before.
+                if qq > r * r * (1.0 + 1e-9) || qq.sqrt() > r {
                     return None;
                 }
-                let mut ns = (n + q * bend).normalize();
-                if ns.dot(ray.d) > 0.0 {
-                    ns = -ns;
-                }
-                // Distance to the rim, foreshortened along the radial direction as seen on the ray.
-                let fore = if qn > 0.0 {
-                    let qd = q.dot(ray.d) / qn;
-                    (1.0 - qd * qd).max(0.0).sqrt()
-                } else {
-                    1.0
-                };
-                Some(Hit {
-                    t,
-                    n: ns,
-                    d_edge: (r - qn) * fore,
-                })
+                Some(t)
             }
             Shape::Cylinder { a, u, h, r } => {
                 // Solve |(o + t d − a) − ((o + t d − a)·u) u|² = r².
@@ -182,31 +160,78 @@ impl Shape {
                     return None;
                 }
                 let s = disc.sqrt();
-                for t in [(-qb - s) / qa, (-qb + s) / qa] {
-                    if t <= t_min || t >= t_max {
-                        continue;
-                    }
+                [(-qb - s) / qa, (-qb + s) / qa].into_iter().find(|&t| {
                     let along = ou + t * du;
-                    if along < 0.0 || along > h {
-                        continue;
-                    }
-                    let p = ray.o + ray.d * t;
-                    let mut n = ((p - a) - u * along).normalize();
-                    if n.dot(ray.d) > 0.0 {
-                        n = -n;
-                    }
-                    // Distance between the ray line and the axis line.
-                    let dxu = ray.d.cross(u);
-                    let l = dxu.norm();
-                    let dist = if l > 1e-12 {
-                        (oa.dot(dxu) / l).abs()
-                    } else {
-                        op.norm()
-                    };
-                    let d_edge = (r - dist).max(0.0).min(along.min(h - along).max(0.0));
-                    return Some(Hit { t, n, d_edge });
+                    t > t_min && t < t_max && (0.0..=h).contains(&along)
+                })
+            }
+        }
+    }
+
+    /// The full intersection at ray parameter `t` (from [`Shape::hit_t`]): shading normal
+    /// facing the ray and edge distance.
+    #[inline]
+    pub fn hit_at(&self, ray: &Ray, t: f64) -> Hit {
+        match *self {
+            Shape::Sphere { c, r } => {
+                let oc = ray.o - c;
+                let b = oc.dot(ray.d);
+                let oc2 = oc.dot(oc);
+                let p = ray.o + ray.d * t;
+                let mut n = (p - c) * (1.0 / r);
+                if n.dot(ray.d) > 0.0 {
+                    n = -n;
                 }
-                None
+                // Impact parameter = distance of the centre from the ray line.
+                let impact = (oc2 - b * b).max(0.0).sqrt();
+                Hit {
+                    t,
+                    n,
+                    d_edge: (r - impact).max(0.0),
+                }
+            }
+            Shape::Disc { c, n, r, bend } => {
+                let p = ray.o + ray.d * t;
+                let q = p - c;
+                let qn = q.norm();
+                let mut ns = (n + q * bend).normalize();
+                if ns.dot(ray.d) > 0.0 {
+                    ns = -ns;
+                }
+                // Distance to the rim, foreshortened along the radial direction as seen on the ray.
+                let fore = if qn > 0.0 {
+                    let qd = q.dot(ray.d) / qn;
+                    (1.0 - qd * qd).max(0.0).sqrt()
+                } else {
+                    1.0
+                };
+                Hit {
+                    t,
+                    n: ns,
+                    d_edge: (r - qn) * fore,
+                }
+            }
+            Shape::Cylinder { a, u, h, r } => {
+                let oa = ray.o - a;
+                let du = ray.d.dot(u);
+                let ou = oa.dot(u);
+                let op = oa - u * ou;
+                let along = ou + t * du;
+                let p = ray.o + ray.d * t;
+                let mut n = ((p - a) - u * along).normalize();
+                if n.dot(ray.d) > 0.0 {
+                    n = -n;
+                }
+                // Distance between the ray line and the axis line.
+                let dxu = ray.d.cross(u);
+                let l = dxu.norm();
+                let dist = if l > 1e-12 {
+                    (oa.dot(dxu) / l).abs()
+                } else {
+                    op.norm()
+                };
+                let d_edge = (r - dist).max(0.0).min(along.min(h - along).max(0.0));
+                Hit { t, n, d_edge }
             }
         }
     }

@@ -26,11 +26,12 @@ use crate::render::{
 use crate::rng::{Stream, stream};
 use crate::scene::Scene;
 use crate::segmenter::{DetectionKind, segment};
-use crate::sfm::SfmBuilder;
+use crate::sfm::{PhotoSamples, SfmBuilder};
 use crate::vec3::V3;
 use pointcloud::atomic;
 use project::camera::metashape::Similarity;
 use project::camera::{Camera, CameraModel, CameraSet, Intrinsics, SparsePoint};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -247,65 +248,33 @@ pub fn write_photo_set(
         ..Default::default()
     };
     let n = photos.len() as u64;
-    for (i, ph) in photos.iter().enumerate() {
-        progress("photos", i as u64, n);
-        let view = View::new(scene, ph.camera.clone(), dirs.clone())?;
-        let r = render(&world, &view, Stream::Camera, i as u64);
-        let foot = fruit_footprints(&world, &view);
-        let vis = label_areas(&r.fruit);
-        let fm: BTreeMap<u32, u32> = foot.iter().copied().collect();
-        for &(id, px) in &vis {
-            views.push(FruitView {
-                photo: i as u32,
-                fruit: id,
-                visible_px: px,
-                footprint_px: fm.get(&id).copied().unwrap_or(px).max(px),
-            });
-        }
-        let (w, h) = (r.width, r.height);
-        let rel = format!("photos/{}.png", ph.stem);
-        let png = png_rgb8(&r.rgb, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
-        atomic::write_bytes(files.path(&rel)?, &png)?;
-        files.done(&rel);
-        let rel = format!("truth/masks/{}.png", ph.stem);
-        let png = png_gray16(&r.fruit, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
-        atomic::write_bytes(files.path(&rel)?, &png)?;
-        files.done(&rel);
-        let mut rng = stream(cfg.seed, Stream::Segmenter, i as u64, 0);
-        let seg = segment(&world, &view, &r, &foot, f_px, &cfg.segmenter, &mut rng);
-        let rel = format!("masks/{}.png", ph.stem);
-        let png = png_gray16(&seg.labels, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
-        atomic::write_bytes(files.path(&rel)?, &png)?;
-        files.done(&rel);
-        let dets: Vec<SidecarDet> = seg
-            .detections
-            .iter()
-            .map(|d| SidecarDet {
-                id: d.id,
-                score: (d.score * 1e4).round() / 1e4,
-                kind: d.kind,
-                fruits: &d.fruits,
-                pixels: d.pixels,
-            })
+    // Photos are processed in parallel batches (render, footprints, segmenter, PNG encoding,
+    // SfM samples), then written and accumulated in photo order: the bytes do not depend on the
+    // thread count. A batch holds a few photos so memory stays bounded at full resolution.
+    let batch = 2 * rayon::current_num_threads().max(1);
+    let mut done = 0u64;
+    for chunk in photos.chunks(batch) {
+        progress("photos", done, n);
+        let base = done as usize;
+        let outs: Vec<Result<PhotoOut>> = chunk
+            .par_iter()
+            .enumerate()
+            .map(|(k, ph)| process_photo(scene, &world, &dirs, &sfm, f_px, base + k, ph))
             .collect();
-        let rel = format!("masks/{}.json", ph.stem);
-        let json = serde_json::to_vec(&serde_json::json!({
-            "image": ph.camera.image_name,
-            "detections": dets,
-            "missed": seg.missed,
-        }))
-        .map_err(|e| Error::Config(e.to_string()))?;
-        atomic::write_bytes(files.path(&rel)?, &json)?;
-        files.done(&rel);
-        for d in &seg.detections {
-            match d.kind {
-                DetectionKind::Fruit => summary.detections_fruit += 1,
-                DetectionKind::Merged => summary.detections_merged += 1,
-                DetectionKind::FalseBlob => summary.detections_false_blob += 1,
+        for out in outs {
+            let out = out?;
+            views.extend(out.views);
+            for (rel, bytes) in &out.files {
+                atomic::write_bytes(files.path(rel)?, bytes)?;
+                files.done(rel);
             }
+            summary.detections_fruit += out.counts[0];
+            summary.detections_merged += out.counts[1];
+            summary.detections_false_blob += out.counts[2];
+            summary.missed_views += out.counts[3];
+            sfm.add_samples(out.sfm);
         }
-        summary.missed_views += seg.missed.len();
-        sfm.add(&world, i as u32, &view, &r);
+        done += chunk.len() as u64;
     }
     progress("photos", n, n);
     summary.render_s = t0.elapsed().as_secs_f64();
@@ -352,6 +321,90 @@ pub fn write_photo_set(
     write_camera_files(scene, &set, "cameras", files)?;
     let stems = photos.iter().map(|p| p.stem.clone()).collect();
     Ok((views, stems, summary))
+}
+
+/// What one photo produced, before it is written.
+struct PhotoOut {
+    views: Vec<FruitView>,
+    /// `(relative path, bytes)` in writing order.
+    files: Vec<(String, Vec<u8>)>,
+    /// Fruit, merged and false-blob instances, missed views.
+    counts: [usize; 4],
+    sfm: PhotoSamples,
+}
+
+/// Renders photo `i` and prepares everything it writes (pure: photos run in parallel).
+fn process_photo(
+    scene: &Scene,
+    world: &World,
+    dirs: &Arc<Vec<[f32; 3]>>,
+    sfm: &SfmBuilder,
+    f_px: f64,
+    i: usize,
+    ph: &Photo,
+) -> Result<PhotoOut> {
+    let cfg = &scene.config;
+    let view = View::new(scene, ph.camera.clone(), dirs.clone())?;
+    let r = render(world, &view, Stream::Camera, i as u64);
+    let foot = fruit_footprints(world, &view);
+    let vis = label_areas(&r.fruit);
+    let fm: BTreeMap<u32, u32> = foot.iter().copied().collect();
+    let views = vis
+        .iter()
+        .map(|&(id, px)| FruitView {
+            photo: i as u32,
+            fruit: id,
+            visible_px: px,
+            footprint_px: fm.get(&id).copied().unwrap_or(px).max(px),
+        })
+        .collect();
+    let (w, h) = (r.width, r.height);
+    let mut files = Vec::with_capacity(4);
+    let rel = format!("photos/{}.png", ph.stem);
+    let png = png_rgb8(&r.rgb, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
+    files.push((rel, png));
+    let rel = format!("truth/masks/{}.png", ph.stem);
+    let png = png_gray16(&r.fruit, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
+    files.push((rel, png));
+    let mut rng = stream(cfg.seed, Stream::Segmenter, i as u64, 0);
+    let seg = segment(world, &view, &r, &foot, f_px, &cfg.segmenter, &mut rng);
+    let rel = format!("masks/{}.png", ph.stem);
+    let png = png_gray16(&seg.labels, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
+    files.push((rel, png));
+    let dets: Vec<SidecarDet> = seg
+        .detections
+        .iter()
+        .map(|d| SidecarDet {
+            id: d.id,
+            score: (d.score * 1e4).round() / 1e4,
+            kind: d.kind,
+            fruits: &d.fruits,
+            pixels: d.pixels,
+        })
+        .collect();
+    let json = serde_json::to_vec(&serde_json::json!({
+        "image": ph.camera.image_name,
+        "detections": dets,
+        "missed": seg.missed,
+    }))
+    .map_err(|e| Error::Config(e.to_string()))?;
+    files.push((format!("masks/{}.json", ph.stem), json));
+    let mut counts = [0usize; 4];
+    for d in &seg.detections {
+        match d.kind {
+            DetectionKind::Fruit => counts[0] += 1,
+            DetectionKind::Merged => counts[1] += 1,
+            DetectionKind::FalseBlob => counts[2] += 1,
+        }
+    }
+    counts[3] = seg.missed.len();
+    let samples = sfm.photo_samples(world, &view, &r);
+    Ok(PhotoOut {
+        views,
+        files,
+        counts,
+        sfm: samples,
+    })
 }
 
 /// Writes `set` under `dir`: `colmap/{cameras,images,points3D}.txt`, `colmap_bin/*.bin`,

@@ -238,7 +238,7 @@ impl<'a> World<'a> {
     /// occluder found is a leaf, 0 otherwise.
     fn sun_visibility(&self, p: V3) -> f64 {
         let r = Ray { o: p, d: self.sun };
-        match self.bvh.first_hit(&r, 1e-6, MAX_RANGE_M, &|_| true) {
+        match self.bvh.first_hit(&r, 1e-6, MAX_RANGE_M, |_| true) {
             None => 1.0,
             Some(i) => {
                 let o = self.bvh.prims()[i as usize].object as usize;
