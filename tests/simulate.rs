@@ -250,7 +250,8 @@ fn cameras_write_a_photo_set_that_pycolmap_and_our_readers_agree_on() {
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
     let sa = simulate_cameras(a.path(), &[]);
-    let sb = simulate_cameras(b.path(), &[]);
+    // One thread against the default pool: the bytes must not depend on the thread count.
+    let sb = simulate_cameras(b.path(), &["--threads", "1"]);
     let fa = files(&sa);
     assert_eq!(fa, files(&sb));
     assert!(
@@ -405,4 +406,142 @@ fn cameras_write_a_photo_set_that_pycolmap_and_our_readers_agree_on() {
         on as f64 > 0.99 * fruit_pts as f64,
         "{on} of {fruit_pts} on the surface"
     );
+}
+
+/// One RGB-D capture of one tree, noise off so the range model is checked exactly.
+const RGBD_CONFIG: &str = "[simulate]\nseed = 5\n[simulate.rgbd]\nsides = [\"E\"]\n\
+heights_m = [1.2]\nspacing_m = 5.0\ndepth_noise = [0.0, 0.0]\nir_noise_sd = 0.0\n";
+
+fn simulate_rgbd(dir: &Path, extra: &[&str]) -> serde_json::Value {
+    let cfg = dir.join("sim.toml");
+    std::fs::write(&cfg, RGBD_CONFIG).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_fruitcloud"))
+        .args(["simulate", "--trees", "1", "--rgbd", "--json", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("out"))
+        .args(extra)
+        .output()
+        .expect("run fruitcloud");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+/// `simulate --rgbd`: every listed file exists with its size, same bytes whatever the thread
+/// count; the depth PNG is 16-bit 512×424 in mm and, on ground pixels, equals the range model
+/// `z = h / ((row + 0.5 − cy) / fy)` of a level camera at height `h` over the plane z = 0, and
+/// the IR PNG `E = gain · ρ_ground/100 · cos θ / R²`; the cloud holds one point per valid depth
+/// pixel, at that depth.
+#[test]
+fn rgbd_writes_kinect_like_captures_that_follow_the_range_model() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let sa = simulate_rgbd(a.path(), &[]);
+    let sb = simulate_rgbd(b.path(), &["--threads", "1"]);
+    let fa = files(&sa);
+    assert_eq!(fa, files(&sb));
+    let out = a.path().join("out");
+    for f in sa["files"].as_array().unwrap() {
+        let p = f["path"].as_str().unwrap();
+        let len = std::fs::metadata(out.join(p)).unwrap().len();
+        assert_eq!(len, f["bytes"].as_u64().unwrap(), "{p}: size in the summary");
+        let x = std::fs::read(out.join(p)).unwrap();
+        let y = std::fs::read(b.path().join("out").join(p)).unwrap();
+        assert!(x == y, "{p} differs between 1 thread and the default pool");
+    }
+    assert!(sa["passes"].as_array().unwrap().is_empty());
+    assert_eq!(sa["rgbd"]["captures"], 1);
+    assert_eq!(sa["rgbd"]["depth_size"], serde_json::json!([512, 424]));
+    assert_eq!(sa["rgbd"]["color_size"], serde_json::json!([1920, 1080]));
+    let name = "K_E_0001_h1";
+    for want in [
+        format!("rgbd/color/{name}_color.png"),
+        format!("rgbd/depth/{name}_depth.png"),
+        format!("rgbd/ir/{name}_ir.png"),
+        format!("rgbd/cloud/{name}.ply"),
+        format!("rgbd/boxes/{name}_color.csv"),
+        format!("rgbd/truth/masks/{name}_color.png"),
+        "rgbd/cameras/colmap/cameras.txt".into(),
+        "rgbd/cameras/colmap_bin/images.bin".into(),
+        "rgbd/cameras/metashape.xml".into(),
+        "rgbd/cameras/bundler.out".into(),
+        "rgbd/captures.csv".into(),
+        "rgbd/visibility.csv".into(),
+        "scene.json".into(),
+    ] {
+        assert!(fa.contains(&want), "{want} missing from {fa:?}");
+    }
+    // Images: 16-bit depth and IR at 512×424, 8-bit colour at 1920×1080.
+    let open = |p: String| image::open(out.join(p)).unwrap();
+    let depth = open(format!("rgbd/depth/{name}_depth.png"));
+    assert!(matches!(depth, image::DynamicImage::ImageLuma16(_)));
+    let depth = depth.into_luma16();
+    assert_eq!(depth.dimensions(), (512, 424));
+    let ir = open(format!("rgbd/ir/{name}_ir.png"));
+    assert!(matches!(ir, image::DynamicImage::ImageLuma16(_)));
+    let ir = ir.into_luma16();
+    let color = open(format!("rgbd/color/{name}_color.png"));
+    assert!(matches!(color, image::DynamicImage::ImageRgb8(_)));
+    assert_eq!((color.width(), color.height()), (1920, 1080));
+    // The parameters come from the run's own scene.json (defaults live in the Rust config).
+    let scene: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("scene.json")).unwrap()).unwrap();
+    let rc = &scene["config"]["rgbd"];
+    let k: Vec<f64> = serde_json::from_value(rc["depth_intrinsics"].clone()).unwrap();
+    let (fx, fy, cx, cy) = (k[0], k[1], k[2], k[3]);
+    let h = rc["heights_m"][0].as_f64().unwrap();
+    let gain = rc["ir_gain"].as_f64().unwrap();
+    let rho_g = scene["config"]["reflectance"]["ground"]["rho_mean"]
+        .as_f64()
+        .unwrap();
+    let range: Vec<f64> = serde_json::from_value(rc["range_m"].clone()).unwrap();
+    // The cloud: one point per valid depth pixel, in row-major order, with its label.
+    let cloud = pointcloud::io::read(&out.join(format!("rgbd/cloud/{name}.ply")), None).unwrap();
+    let valid: Vec<(u32, u32)> = (0..424)
+        .flat_map(|r| (0..512).map(move |c| (c, r)))
+        .filter(|&(c, r)| depth.get_pixel(c, r)[0] > 0)
+        .collect();
+    assert_eq!(cloud.len(), valid.len(), "one cloud point per valid depth pixel");
+    assert!(valid.len() > 512 * 424 / 4, "{} valid pixels", valid.len());
+    let labels = cloud.label.as_ref().expect("label column");
+    let refl = cloud.reflectance.as_ref().expect("reflectance = IR");
+    let origin = scene["config"]["scene"]["utm_origin"][2].as_f64().unwrap();
+    let mut ground = 0;
+    for (i, &(c, r)) in valid.iter().enumerate() {
+        let d_mm = f64::from(depth.get_pixel(c, r)[0]);
+        assert!(
+            (range[0] * 1000.0 - 1.0..=range[1] * 1000.0 + 1.0).contains(&d_mm),
+            "pixel ({c}, {r}): {d_mm} mm outside the range window"
+        );
+        if labels[i] != pointcloud::label::OTHER {
+            continue;
+        }
+        // Ground (z = 0) seen by a level camera at height h: z_cam = h / yn.
+        let (xn, yn) = ((f64::from(c) + 0.5 - cx) / fx, (f64::from(r) + 0.5 - cy) / fy);
+        assert!(yn > 0.0, "ground below the horizon at row {r}");
+        let z = h / yn;
+        assert!(
+            (d_mm - (z * 1000.0).round()).abs() <= 1.0,
+            "pixel ({c}, {r}): depth {d_mm} mm, range model {:.1} mm",
+            z * 1000.0
+        );
+        let norm = (xn * xn + yn * yn + 1.0).sqrt();
+        let (range_m, cos) = (z * norm, yn / norm);
+        let e = gain * rho_g / 100.0 * cos / (range_m * range_m);
+        let got = f64::from(ir.get_pixel(c, r)[0]);
+        assert!(
+            (got - e).abs() <= 1.0 + 1e-6 * e,
+            "pixel ({c}, {r}): IR {got}, model {e:.1}"
+        );
+        assert!((f64::from(refl[i]) - e).abs() <= 1e-3 * e + 0.5);
+        // The cloud point lies on the ground, at the camera's depth.
+        let p = cloud.position(i);
+        assert!((p[2] - origin).abs() < 0.005, "ground point at h = {}", p[2]);
+        ground += 1;
+    }
+    assert!(ground > 1000, "{ground} ground pixels checked");
 }

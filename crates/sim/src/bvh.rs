@@ -2,17 +2,20 @@
 //! heuristic and traversed front to back for the nearest hit. Purpose-built for the orchard:
 //! ~10⁵ small primitives, 10⁷-10⁸ rays per pass.
 //!
-//! Speed (every LiDAR firing and camera pixel goes through here): nodes are 32 bytes (f32
-//! bounds rounded outwards, so the f64 slab test on them never rejects a box the exact bounds
-//! would keep, and the hits are those of the exact hierarchy); a ray's inverse direction and
-//! near/far planes are computed once; children are visited nearest first and the far child is
-//! pushed with its entry distance, so a popped node beyond the nearest hit so far is skipped
-//! without a new slab test; candidates get the cheap `t`-only test ([`Shape::hit_t`]) and only
+//! Speed (every LiDAR firing and camera pixel goes through here): the binary SAH tree is
+//! collapsed into a 4-wide one whose nodes hold their children's bounds as f32 structure of
+//! arrays (128 bytes, one slab test for 4 boxes, vectorised); the bounds are rounded outwards
+//! and padded by [`PAD_M`] (more than the f32 rounding of the ray), so the test never rejects a
+//! box the exact one would keep and the hits are those of an exact traversal. A ray's inverse
+//! direction and near/far planes are computed once; children are visited nearest first and
+//! pushed with their entry distance, so a popped node beyond the nearest hit so far is skipped
+//! without a new test; candidates get the cheap `t`-only test ([`Shape::hit_t`], f64) and only
 //! the winner its normal and edge distance ([`Shape::hit_at`]). Shadow rays stop at the first
 //! occluder ([`Bvh::first_hit`]).
 
 use crate::geometry::{Hit, Ray, Shape};
 use crate::vec3::V3;
+use std::mem::MaybeUninit;
 
 /// One primitive with the index of the scene object it belongs to.
 #[derive(Debug, Clone, Copy)]
@@ -46,50 +49,86 @@ fn f32_up(v: f64) -> f32 {
     if f64::from(f) < v { f.next_up() } else { f }
 }
 
-/// Per-ray constants of the slab test.
+const LANES: usize = 4;
+/// Child slot of a wide node: a leaf (first primitive in the low bits).
+const LEAF_BIT: u32 = 1 << 31;
+/// Child slot of a wide node: empty.
+const EMPTY: u32 = u32::MAX;
+/// Padding of the wide nodes' f32 bounds [m]: far above the f32 rounding of ray origins and
+/// slab distances in a scene of a few hundred metres (~3·10⁻⁵ m).
+pub const PAD_M: f64 = 2e-4;
+
+/// A 4-wide node: the bounds of up to 4 children, per axis and lane (empty lanes: lo = +∞,
+/// hi = −∞, never entered).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+struct Node4 {
+    lo: [[f32; LANES]; 3],
+    hi: [[f32; LANES]; 3],
+    /// Interior child: wide node index; leaf: `LEAF_BIT | first primitive`; `EMPTY`.
+    child: [u32; LANES],
+    /// Leaf: primitive count.
+    count: [u32; LANES],
+}
+
+/// Per-ray constants of the wide slab test (f32).
 struct RayPre {
-    o: [f64; 3],
-    inv: [f64; 3],
-    /// Index in `Node::b` of the plane entered first / left last, per axis.
-    near: [usize; 3],
-    far: [usize; 3],
+    o: [f32; 3],
+    inv: [f32; 3],
+    /// Per axis: true when the ray runs towards −axis (enters through `hi`).
+    neg: [bool; 3],
 }
 
 impl RayPre {
     #[inline]
     fn new(ray: &Ray) -> RayPre {
-        let inv = [1.0 / ray.d.x, 1.0 / ray.d.y, 1.0 / ray.d.z];
-        let near = [0, 1, 2].map(|k| if inv[k] >= 0.0 { k } else { k + 3 });
+        // A zero component would give 0·∞ on a face; a tiny one keeps every product finite.
+        let d = ray.d.to_array().map(|v| {
+            if v.abs() < 1e-20 {
+                1e-20f64.copysign(v)
+            } else {
+                v
+            }
+        });
         RayPre {
-            o: ray.o.to_array(),
-            inv,
-            near,
-            far: near.map(|k| (k + 3) % 6),
+            o: ray.o.to_array().map(|v| v as f32),
+            inv: d.map(|v| (1.0 / v) as f32),
+            neg: d.map(|v| v < 0.0),
         }
     }
 
-    /// The entry distance into `n` within `(t_min, t_max)`, or `None`.
+    /// Entry distances of the 4 children and whether each is entered within `(t_min, t_max)`.
     #[inline(always)]
-    fn slab(&self, n: &Node, t_min: f64, t_max: f64) -> Option<f64> {
-        let b = &n.b;
-        let e = |k: usize, i: usize| (f64::from(b[i]) - self.o[k]) * self.inv[k];
-        // f64::max / min drop a NaN (0·∞ on a face), leaving the interval unchanged.
-        let t0 = t_min
-            .max(e(0, self.near[0]))
-            .max(e(1, self.near[1]))
-            .max(e(2, self.near[2]));
-        let t1 = t_max
-            .min(e(0, self.far[0]))
-            .min(e(1, self.far[1]))
-            .min(e(2, self.far[2]));
-        (t0 <= t1).then_some(t0)
+    fn slab4(&self, n: &Node4, t_min: f32, t_max: f32) -> ([f32; LANES], [bool; LANES]) {
+        let mut t0 = [t_min; LANES];
+        let mut t1 = [t_max; LANES];
+        for k in 0..3 {
+            let (near, far) = if self.neg[k] {
+                (&n.hi[k], &n.lo[k])
+            } else {
+                (&n.lo[k], &n.hi[k])
+            };
+            let (o, inv) = (self.o[k], self.inv[k]);
+            for l in 0..LANES {
+                let a = (near[l] - o) * inv;
+                let b = (far[l] - o) * inv;
+                t0[l] = if a > t0[l] { a } else { t0[l] };
+                t1[l] = if b < t1[l] { b } else { t1[l] };
+            }
+        }
+        let mut hit = [false; LANES];
+        for l in 0..LANES {
+            hit[l] = t0[l] <= t1[l];
+        }
+        (t0, hit)
     }
 }
 
 /// The hierarchy; owns its (reordered) primitives.
 #[derive(Debug, Clone)]
 pub struct Bvh {
-    nodes: Vec<Node>,
+    wide: Vec<Node4>,
+    bounds: Option<(V3, V3)>,
     prims: Vec<Prim>,
 }
 
@@ -104,7 +143,8 @@ pub struct TraceHit {
 
 const LEAF_MAX: usize = 4;
 const BINS: usize = 16;
-/// Depth below which splits are median splits (≤ 32 more levels for 2³² primitives).
+/// Depth below which splits are median splits (≤ 32 more levels for 2³² primitives), which
+/// bounds the traversal stack.
 const MAX_SAH_DEPTH: usize = 30;
 
 fn area(lo: V3, hi: V3) -> f64 {
@@ -127,7 +167,26 @@ impl Bvh {
             build_rec(&mut nodes, &mut idx, 0, n, &bounds, &cents, 0);
         }
         let prims = idx.iter().map(|&i| prims[i as usize]).collect();
-        Bvh { nodes, prims }
+        let bounds = nodes.first().map(|n| {
+            let b = n.b.map(f64::from);
+            (V3::new(b[0], b[1], b[2]), V3::new(b[3], b[4], b[5]))
+        });
+        let mut wide = Vec::with_capacity(nodes.len() / 2 + 1);
+        if !nodes.is_empty() {
+            let pad = PAD_M
+                + 1e-6
+                    * bounds.map_or(0.0, |(l, h)| {
+                        [l.x, l.y, l.z, h.x, h.y, h.z]
+                            .iter()
+                            .fold(0.0f64, |m, v| m.max(v.abs()))
+                    });
+            collapse(&nodes, 0, pad, &mut wide);
+        }
+        Bvh {
+            wide,
+            bounds,
+            prims,
+        }
     }
 
     /// The primitives in hierarchy order.
@@ -137,17 +196,34 @@ impl Bvh {
 
     /// Bounds of everything, or `None` when empty.
     pub fn bounds(&self) -> Option<(V3, V3)> {
-        self.nodes.first().map(|n| {
-            let b = n.b.map(f64::from);
-            (V3::new(b[0], b[1], b[2]), V3::new(b[3], b[4], b[5]))
-        })
+        self.bounds
     }
 
     /// The nearest hit with `t` in `(t_min, t_max)`.
     pub fn trace(&self, ray: &Ray, t_min: f64, t_max: f64) -> Option<TraceHit> {
+        self.trace_hint(ray, t_min, t_max, None)
+    }
+
+    /// [`Bvh::trace`], testing primitive `hint` first (the previous pixel's hit: neighbouring
+    /// rays mostly hit the same primitive, and a near first bound prunes the traversal). The
+    /// result is the same nearest hit (up to exact ties in `t`).
+    pub fn trace_hint(
+        &self,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        hint: Option<u32>,
+    ) -> Option<TraceHit> {
         let pre = RayPre::new(ray);
         let mut best = None;
         let mut t_far = t_max;
+        if let Some(h) = hint
+            && let Some(p) = self.prims.get(h as usize)
+            && let Some(t) = p.shape.hit_t(ray, t_min, t_far)
+        {
+            t_far = t;
+            best = Some(h);
+        }
         self.walk(&pre, t_min, &mut t_far, |p, t_far| {
             if let Some(t) = self.prims[p].shape.hit_t(ray, t_min, *t_far) {
                 *t_far = t;
@@ -176,6 +252,25 @@ impl Bvh {
         t_max: f64,
         accept: impl Fn(&Prim) -> bool,
     ) -> Option<u32> {
+        self.first_hit_hint(ray, t_min, t_max, None, accept)
+    }
+
+    /// [`Bvh::first_hit`], trying primitive `hint` first (the previous pixel's occluder).
+    pub fn first_hit_hint(
+        &self,
+        ray: &Ray,
+        t_min: f64,
+        t_max: f64,
+        hint: Option<u32>,
+        accept: impl Fn(&Prim) -> bool,
+    ) -> Option<u32> {
+        if let Some(h) = hint
+            && let Some(p) = self.prims.get(h as usize)
+            && p.shape.hit_t(ray, t_min, t_max).is_some()
+            && accept(p)
+        {
+            return Some(h);
+        }
         let pre = RayPre::new(ray);
         let mut found = None;
         let mut t_far = t_max;
@@ -190,7 +285,7 @@ impl Bvh {
         found
     }
 
-    /// Visits the leaves the ray enters within `(t_min, t_far)`, nearest child first, calling
+    /// Visits the leaves the ray enters within `(t_min, t_far)`, nearest first, calling
     /// `leaf(primitive, &mut t_far)` per primitive (it may shrink `t_far`; `true` stops).
     #[inline(always)]
     fn walk(
@@ -200,59 +295,106 @@ impl Bvh {
         t_far: &mut f64,
         mut leaf: impl FnMut(usize, &mut f64) -> bool,
     ) {
-        if self.nodes.is_empty() || pre.slab(&self.nodes[0], t_min, *t_far).is_none() {
+        if self.wide.is_empty() {
             return;
         }
-        let mut stack = [(0u32, 0f64); 64];
-        let mut sp = 0usize;
-        let mut node = 0u32;
-        loop {
-            let nd = &self.nodes[node as usize];
-            if nd.count > 0 {
-                let s = nd.index as usize;
-                for p in s..s + nd.count as usize {
+        let t_lo = f32_down(t_min);
+        let mut t_hi = f32_up(*t_far);
+        // (slot, count, entry distance); a node pushes at most 4 per level. Left
+        // uninitialised: zeroing 3 kB per ray was a tenth of the render time.
+        let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; 256];
+        stack[0].write((0, 0, t_lo));
+        let mut sp = 1usize;
+        while sp > 0 {
+            sp -= 1;
+            // SAFETY: entries below `sp` were all written (pushes write before `sp` grows).
+            let (slot, count, t_in) = unsafe { stack[sp].assume_init() };
+            if t_in > t_hi {
+                continue;
+            }
+            if slot & LEAF_BIT != 0 {
+                let s = (slot & !LEAF_BIT) as usize;
+                for p in s..s + count as usize {
                     if leaf(p, t_far) {
                         return;
                     }
                 }
-            } else {
-                let l = node + 1;
-                let r = nd.index;
-                let tl = pre.slab(&self.nodes[l as usize], t_min, *t_far);
-                let tr = pre.slab(&self.nodes[r as usize], t_min, *t_far);
-                match (tl, tr) {
-                    (Some(a), Some(b)) => {
-                        let (near, far, tf) = if a <= b { (l, r, b) } else { (r, l, a) };
-                        stack[sp] = (far, tf);
-                        sp += 1;
-                        node = near;
-                        continue;
+                t_hi = f32_up(*t_far);
+                continue;
+            }
+            let nd = &self.wide[slot as usize];
+            let (t0, hit) = pre.slab4(nd, t_lo, t_hi);
+            // Entered children, pushed farthest first so the nearest pops next (equal distances:
+            // the higher lane first).
+            let mut kids = [(0f32, 0usize); LANES];
+            let mut m = 0;
+            for l in 0..LANES {
+                if hit[l] && nd.child[l] != EMPTY {
+                    let mut j = m;
+                    while j > 0 && kids[j - 1].0 < t0[l] {
+                        kids[j] = kids[j - 1];
+                        j -= 1;
                     }
-                    (Some(_), None) => {
-                        node = l;
-                        continue;
-                    }
-                    (None, Some(_)) => {
-                        node = r;
-                        continue;
-                    }
-                    (None, None) => {}
+                    kids[j] = (t0[l], l);
+                    m += 1;
                 }
             }
-            // Pop, skipping nodes entered beyond the nearest hit so far.
-            loop {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                let (cand, t_in) = stack[sp];
-                if t_in <= *t_far {
-                    node = cand;
-                    break;
-                }
+            for &(t, l) in &kids[..m] {
+                stack[sp].write((nd.child[l], nd.count[l], t));
+                sp += 1;
             }
         }
     }
+}
+
+/// Collapses the binary subtree at `at` (an interior node, or the root leaf) into wide nodes;
+/// returns the index of the wide node made.
+fn collapse(bin: &[Node], at: usize, pad: f64, out: &mut Vec<Node4>) -> u32 {
+    let me = out.len();
+    out.push(Node4 {
+        lo: [[f32::INFINITY; LANES]; 3],
+        hi: [[f32::NEG_INFINITY; LANES]; 3],
+        child: [EMPTY; LANES],
+        count: [0; LANES],
+    });
+    let mut kids: Vec<usize> = if bin[at].count > 0 {
+        vec![at]
+    } else {
+        vec![at + 1, bin[at].index as usize]
+    };
+    // Open the largest interior child until 4 (ties: the first).
+    while kids.len() < LANES {
+        let mut best: Option<(usize, f64)> = None;
+        for (i, &k) in kids.iter().enumerate() {
+            if bin[k].count == 0 {
+                let b = bin[k].b.map(f64::from);
+                let a = area(V3::new(b[0], b[1], b[2]), V3::new(b[3], b[4], b[5]));
+                if best.is_none_or(|(_, ba)| a > ba) {
+                    best = Some((i, a));
+                }
+            }
+        }
+        let Some((i, _)) = best else {
+            break;
+        };
+        let k = kids[i];
+        kids.splice(i..=i, [k + 1, bin[k].index as usize]);
+    }
+    for (l, &k) in kids.iter().enumerate() {
+        let b = bin[k].b;
+        for ax in 0..3 {
+            out[me].lo[ax][l] = f32_down(f64::from(b[ax]) - pad);
+            out[me].hi[ax][l] = f32_up(f64::from(b[ax + 3]) + pad);
+        }
+        if bin[k].count > 0 {
+            out[me].child[l] = LEAF_BIT | bin[k].index;
+            out[me].count[l] = bin[k].count;
+        } else {
+            let c = collapse(bin, k, pad, out);
+            out[me].child[l] = c;
+        }
+    }
+    me as u32
 }
 
 fn build_rec(
@@ -302,7 +444,7 @@ fn build_rec(
         2
     };
     let (c0, c1) = (clo.get(axis), chi.get(axis));
-    // Deep in the tree, median splits bound the depth (the traversal stack holds 64 nodes).
+    // Deep in the tree, median splits bound the depth (the traversal stack holds 256 entries).
     let sah = if depth < MAX_SAH_DEPTH {
         sah_split(idx, start, end, axis, c0, c1, bounds, cents)
     } else {
@@ -436,6 +578,39 @@ mod tests {
                 .trace(&ray, 0.0, 100.0)
                 .map(|h| (h.hit.t, bvh.prims()[h.prim as usize].object));
             assert_eq!(brute, got);
+            assert_eq!(bvh.occluded(&ray, 0.0, 100.0), brute.is_some());
+            // A hint (right or wrong) changes nothing but the speed.
+            let hint = Some(rng.random_range(0..prims.len() as u32));
+            let hinted = bvh
+                .trace_hint(&ray, 0.0, 100.0, hint)
+                .map(|h| (h.hit.t, bvh.prims()[h.prim as usize].object));
+            assert_eq!(brute, hinted);
+            let any = bvh.first_hit_hint(&ray, 0.0, 100.0, hint, |_| true);
+            assert_eq!(any.is_some(), brute.is_some());
+        }
+        // Axis-aligned rays (zero direction components) and rays starting inside boxes.
+        for k in 0..600 {
+            let o = V3::new(
+                rng.random_range(-1.5..1.5),
+                rng.random_range(-1.5..1.5),
+                rng.random_range(-0.5..3.5),
+            );
+            let d = [
+                V3::new(1.0, 0.0, 0.0),
+                V3::new(0.0, -1.0, 0.0),
+                V3::new(0.0, 0.0, 1.0),
+                V3::new(-0.6, 0.0, 0.8),
+            ][k % 4];
+            let ray = Ray { o, d };
+            let brute = prims
+                .iter()
+                .filter_map(|p| p.shape.intersect(&ray, 1e-6, 50.0).map(|h| (h.t, p.object)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let got = bvh
+                .trace(&ray, 1e-6, 50.0)
+                .map(|h| (h.hit.t, bvh.prims()[h.prim as usize].object));
+            assert_eq!(brute, got);
+            assert_eq!(bvh.occluded(&ray, 1e-6, 50.0), brute.is_some());
         }
     }
 }

@@ -143,7 +143,15 @@ impl<'a> World<'a> {
 
     /// The nearest surface on `ray` (local frame), the ground plane z = 0 included.
     pub fn trace(&self, ray: &Ray) -> Option<SurfaceHit> {
-        let mut best = self.bvh.trace(ray, 1e-6, MAX_RANGE_M).map(|h| SurfaceHit {
+        self.trace_hint(ray, &mut None)
+    }
+
+    /// [`World::trace`] for a run of neighbouring rays: `hint` holds the primitive the previous
+    /// ray hit (tested first, [`Bvh::trace_hint`]) and is updated.
+    pub fn trace_hint(&self, ray: &Ray, hint: &mut Option<u32>) -> Option<SurfaceHit> {
+        let h = self.bvh.trace_hint(ray, 1e-6, MAX_RANGE_M, *hint);
+        *hint = h.map(|h| h.prim);
+        let mut best = h.map(|h| SurfaceHit {
             t: h.hit.t,
             n: h.hit.n,
             object: self.bvh.prims()[h.prim as usize].object,
@@ -194,6 +202,12 @@ impl<'a> World<'a> {
 
     /// The shaded colour of a hit seen along `ray` (8-bit levels, unclamped).
     pub fn shade(&self, ray: &Ray, hit: &SurfaceHit) -> [f64; 3] {
+        self.shade_hint(ray, hit, &mut None)
+    }
+
+    /// [`World::shade`] for a run of neighbouring rays: `occluder` holds the primitive that
+    /// shadowed the previous one (tried first by the shadow ray) and is updated.
+    pub fn shade_hint(&self, ray: &Ray, hit: &SurfaceHit, occluder: &mut Option<u32>) -> [f64; 3] {
         let p = ray.o + ray.d * hit.t;
         let n = hit.n;
         let mat = self.material(hit.object).unwrap_or(Material::Ground);
@@ -218,7 +232,7 @@ impl<'a> World<'a> {
             _ => ndl.max(0.0),
         };
         let vis = if direct > 0.0 && self.cfg.shadows {
-            self.sun_visibility(p + n * 1e-5)
+            self.sun_visibility(p + n * 1e-5, occluder)
         } else {
             1.0
         };
@@ -235,10 +249,16 @@ impl<'a> World<'a> {
     }
 
     /// Share of sunlight reaching `p`: 1 in the open, `leaf_transmission` when the first
-    /// occluder found is a leaf, 0 otherwise.
-    fn sun_visibility(&self, p: V3) -> f64 {
+    /// occluder found (trying `hint` first, then nearest first) is a leaf, 0 otherwise.
+    fn sun_visibility(&self, p: V3, hint: &mut Option<u32>) -> f64 {
         let r = Ray { o: p, d: self.sun };
-        match self.bvh.first_hit(&r, 1e-6, MAX_RANGE_M, |_| true) {
+        let found = self
+            .bvh
+            .first_hit_hint(&r, 1e-6, MAX_RANGE_M, *hint, |_| true);
+        if found.is_some() {
+            *hint = found;
+        }
+        match found {
             None => 1.0,
             Some(i) => {
                 let o = self.bvh.prims()[i as usize].object as usize;
@@ -385,11 +405,13 @@ pub fn render(world: &World, view: &View, purpose: Stream, view_key: u64) -> Ren
         .enumerate()
         .for_each(|(row, (((rgb, obj), tt), fr))| {
             let mut rng = stream(seed, purpose, view_key, row as u64);
+            // Neighbouring pixels mostly hit, and are shadowed by, the same primitives.
+            let (mut hint, mut occluder) = (None, None);
             for col in 0..w as usize {
                 let Some(ray) = view.ray(col as u32, row as u32) else {
                     continue;
                 };
-                let c = match world.trace(&ray) {
+                let c = match world.trace_hint(&ray, &mut hint) {
                     Some(hit) => {
                         obj[col] = hit.object;
                         tt[col] = hit.t as f32;
@@ -397,7 +419,7 @@ pub fn render(world: &World, view: &View, purpose: Stream, view_key: u64) -> Ren
                         if l >= 1 {
                             fr[col] = l.min(i32::from(u16::MAX)) as u16;
                         }
-                        world.shade(&ray, &hit)
+                        world.shade_hint(&ray, &hit, &mut occluder)
                     }
                     None => world.sky(ray.d),
                 };

@@ -169,11 +169,12 @@ pub fn depth_frame(world: &World, view: &View, key: u64) -> DepthFrame {
         .enumerate()
         .for_each(|(row, (((dmm, dm), e), obj))| {
             let mut rng = stream(seed, Stream::Rgbd, key, row as u64);
+            let mut hint = None;
             for col in 0..w as usize {
                 let Some(ray) = view.ray(col as u32, row as u32) else {
                     continue;
                 };
-                let Some(hit) = world.trace(&ray) else {
+                let Some(hit) = world.trace_hint(&ray, &mut hint) else {
                     continue;
                 };
                 obj[col] = hit.object;
