@@ -332,14 +332,15 @@ fn check_n3(shape: &[usize]) -> PyResult<()> {
     Ok(())
 }
 
-/// Parses a JSON text into a config, naming the config in the error.
-fn config_from_json<T: serde::de::DeserializeOwned + Default>(
+/// Lays a JSON text over the config's Rust defaults key by key (nested objects merge, as the
+/// CLI's `--config` does: `pointcloud::config::overlay`), naming the config in the error.
+fn config_from_json<T: serde::de::DeserializeOwned + Default + serde::Serialize>(
     what: &str,
     json: Option<&str>,
 ) -> PyResult<T> {
     match json {
         None => Ok(T::default()),
-        Some(j) => serde_json::from_str(j)
+        Some(j) => pointcloud::config::overlay_json(j)
             .map_err(|e| PyValueError::new_err(format!("invalid {what} config: {e}"))),
     }
 }
@@ -649,7 +650,7 @@ fn georeference_capture<'py>(
             serde_json::to_value(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))?;
         let over: serde_json::Value = serde_json::from_str(j)
             .map_err(|e| PyValueError::new_err(format!("invalid georef config: {e}")))?;
-        merge_json(&mut base, over);
+        pointcloud::config::merge(&mut base, over);
         cfg = serde_json::from_value(base)
             .map_err(|e| PyValueError::new_err(format!("invalid georef config: {e}")))?;
     }
@@ -666,23 +667,6 @@ fn georeference_capture<'py>(
     })?;
     let (cloud, summary) = result;
     Ok((cloud_to_dict(py, cloud)?, to_json(&summary)?))
-}
-
-/// Recursively merges `over` into `base` (objects merge by key; anything else replaces).
-fn merge_json(base: &mut serde_json::Value, over: serde_json::Value) {
-    match (base, over) {
-        (serde_json::Value::Object(b), serde_json::Value::Object(o)) => {
-            for (k, v) in o {
-                match b.get_mut(&k) {
-                    Some(slot) => merge_json(slot, v),
-                    None => {
-                        b.insert(k, v);
-                    }
-                }
-            }
-        }
-        (b, o) => *b = o,
-    }
 }
 
 fn project_err(e: project::Error) -> PyErr {
@@ -964,7 +948,7 @@ fn simulate(
             serde_json::to_value(&cfg).map_err(|e| PyValueError::new_err(e.to_string()))?;
         let over: serde_json::Value = serde_json::from_str(j)
             .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
-        merge_json(&mut base, over);
+        pointcloud::config::merge(&mut base, over);
         cfg = serde_json::from_value(base)
             .map_err(|e| PyValueError::new_err(format!("invalid simulate config: {e}")))?;
     }
