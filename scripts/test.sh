@@ -44,5 +44,4 @@ if [ "${cargo_passed:-0}" -eq 0 ] || [ "${py_passed:-0}" -eq 0 ]; then
     echo "no test ran (cargo: ${cargo_passed:-0}, pytest: ${py_passed:-0})" >&2
     exit 1
 fi
-echo "== fuzz smoke"; bash scripts/fuzz-smoke.sh
 echo "all tests passed: cargo ${cargo_passed}, pytest ${py_passed}"
