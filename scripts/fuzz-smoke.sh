@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzz smoke run (for CI, once the findings in fuzz/regressions/ are fixed): builds the cargo-fuzz targets of fuzz/ (nightly; installs cargo-fuzz when
+# Fuzz smoke run (CI): builds the cargo-fuzz targets of fuzz/ (nightly; installs cargo-fuzz when
 # missing), writes the seed corpora with our own writers (the `make_seeds` binary), then runs
 # every target for FUZZ_SECONDS (default 5) from its seeds. Fails on any crash, hang (timeout) or
 # out-of-memory; libFuzzer leaves the failing input in fuzz/artifacts/<target>/.
