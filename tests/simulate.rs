@@ -448,7 +448,11 @@ fn rgbd_writes_kinect_like_captures_that_follow_the_range_model() {
     for f in sa["files"].as_array().unwrap() {
         let p = f["path"].as_str().unwrap();
         let len = std::fs::metadata(out.join(p)).unwrap().len();
-        assert_eq!(len, f["bytes"].as_u64().unwrap(), "{p}: size in the summary");
+        assert_eq!(
+            len,
+            f["bytes"].as_u64().unwrap(),
+            "{p}: size in the summary"
+        );
         let x = std::fs::read(out.join(p)).unwrap();
         let y = std::fs::read(b.path().join("out").join(p)).unwrap();
         assert!(x == y, "{p} differs between 1 thread and the default pool");
@@ -505,7 +509,11 @@ fn rgbd_writes_kinect_like_captures_that_follow_the_range_model() {
         .flat_map(|r| (0..512).map(move |c| (c, r)))
         .filter(|&(c, r)| depth.get_pixel(c, r)[0] > 0)
         .collect();
-    assert_eq!(cloud.len(), valid.len(), "one cloud point per valid depth pixel");
+    assert_eq!(
+        cloud.len(),
+        valid.len(),
+        "one cloud point per valid depth pixel"
+    );
     assert!(valid.len() > 512 * 424 / 4, "{} valid pixels", valid.len());
     let labels = cloud.label.as_ref().expect("label column");
     let refl = cloud.reflectance.as_ref().expect("reflectance = IR");
@@ -521,7 +529,10 @@ fn rgbd_writes_kinect_like_captures_that_follow_the_range_model() {
             continue;
         }
         // Ground (z = 0) seen by a level camera at height h: z_cam = h / yn.
-        let (xn, yn) = ((f64::from(c) + 0.5 - cx) / fx, (f64::from(r) + 0.5 - cy) / fy);
+        let (xn, yn) = (
+            (f64::from(c) + 0.5 - cx) / fx,
+            (f64::from(r) + 0.5 - cy) / fy,
+        );
         assert!(yn > 0.0, "ground below the horizon at row {r}");
         let z = h / yn;
         assert!(
@@ -540,7 +551,11 @@ fn rgbd_writes_kinect_like_captures_that_follow_the_range_model() {
         assert!((f64::from(refl[i]) - e).abs() <= 1e-3 * e + 0.5);
         // The cloud point lies on the ground, at the camera's depth.
         let p = cloud.position(i);
-        assert!((p[2] - origin).abs() < 0.005, "ground point at h = {}", p[2]);
+        assert!(
+            (p[2] - origin).abs() < 0.005,
+            "ground point at h = {}",
+            p[2]
+        );
         ground += 1;
     }
     assert!(ground > 1000, "{ground} ground pixels checked");
