@@ -12,8 +12,8 @@
 //! With `photos` (`fruitcloud demo --photos`) the simulator also renders the photo set (photos,
 //! instance masks with segmenter errors, COLMAP/Metashape/Bundler cameras, the SfM-like cloud)
 //! and the multi-view path of P7 runs on those files: `project::camera::read` (COLMAP text) →
-//! `project::mask::open` → `project::multiview::project_masks` (the paper's defaults and the
-//! published 6-feature false-positive SVM) → evaluation against the same annotations; its
+//! `project::mask::open` → `project::multiview::project_masks` (the reference code's variant
+//! with the published 6-feature false-positive SVM fitted on it) → evaluation against the same annotations; its
 //! detections go to `photo_detections.json` and its summary to `project.json`.
 //!
 //! Trees: a detection belongs to the tree whose span along the row holds its centroid; the
@@ -61,7 +61,8 @@ pub struct DemoConfig {
     pub canopy: CanopyConfig,
     /// Distributions by height and depth.
     pub distributions: DistributionConfig,
-    /// The multi-view projection of the photo part (`photos`).
+    /// The multi-view projection of the photo part (`photos`; default: the reference code's
+    /// variant, which the published false-positive SVM was fitted on).
     pub project: project::multiview::ProjectConfig,
     /// The report.
     pub report: crate::ReportOptions,
@@ -80,7 +81,9 @@ impl Default for DemoConfig {
             yield_model: YieldConfig::default(),
             canopy: CanopyConfig::default(),
             distributions: DistributionConfig::default(),
-            project: project::multiview::ProjectConfig::default(),
+            // The published 6-feature false-positive SVM was fitted on the reference code's
+            // detections (score ≥ 0.95, intersection-over-either): run it with that variant.
+            project: project::multiview::ProjectConfig::reference(),
             report: crate::ReportOptions::default(),
         }
     }
