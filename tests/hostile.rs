@@ -427,6 +427,51 @@ fn fuzz_gnss_navsatfix_crash_52dda78270603acb65d2dc4109ec70bbcd631a0f() {
     assert!(!d.path().join("row.ply").exists());
 }
 
+/// fuzz/regressions/gnss_navsatfix/timeout-43e8473f…: a corrupt zstd chunk on which the
+/// `mcap` 0.24 reader's decompression loop spun forever (no progress, no error). `mcap` 0.26
+/// reports the stall; the georef run must end within seconds with a named error.
+#[test]
+fn fuzz_gnss_navsatfix_timeout_43e8473fa4c0f777f382e5dc2bb5612294e52887() {
+    let d = tempfile::tempdir().unwrap();
+    let lidar = timed_cloud(d.path());
+    let g = d.path().join("stall.mcap");
+    std::fs::write(
+        &g,
+        fuzz_input(
+            "gnss_navsatfix",
+            "timeout-43e8473fa4c0f777f382e5dc2bb5612294e52887",
+        ),
+    )
+    .unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fruitcloud"))
+        .args(["georef", "--lidar"])
+        .arg(&lidar)
+        .arg("--gnss")
+        .arg(&g)
+        .args(["--gnss-format", "navsatfix", "-o"])
+        .arg(d.path().join("row.ply"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if t0.elapsed().as_secs() > 30 {
+            let _ = child.kill();
+            panic!("georef still running after 30 s on a 1 KB hostile MCAP");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(1), "stderr:\n{err}");
+    assert!(err.contains("stall.mcap"), "names the file: {err}");
+    assert!(!d.path().join("row.ply").exists());
+}
+
 /// fuzz/regressions/cloud_laz/timeout-cd7d3c58…: a 777-byte LAZ took 16 s in the reader.
 #[test]
 fn fuzz_cloud_laz_timeout_cd7d3c582925c155fda99b4643bdc77179a56c0a() {

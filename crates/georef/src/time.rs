@@ -73,6 +73,10 @@ pub fn parse_iso(s: &str) -> Option<f64> {
     if s.len() < 19 {
         return None;
     }
+    // Every valid form is ASCII; checking first keeps the byte slices below on char boundaries.
+    if !s.is_ascii() {
+        return None;
+    }
     let (date, rest) = s.split_at(10);
     let mut d = date.split('-');
     let y: i64 = d.next()?.parse().ok()?;

@@ -180,7 +180,11 @@ pub fn parse(path: &Path, text: &str, height: NmeaHeight) -> Result<RawFixes> {
             if !dated {
                 return g.tod;
             }
-            let (day, rtod) = g.date.or(first_date).expect("dated");
+            // A GGA with no RMC of its own takes the first dated fix's date, else (every GGA
+            // came before the first RMC) the last RMC's.
+            let Some((day, rtod)) = g.date.or(first_date).or(last_rmc) else {
+                return g.tod;
+            };
             let mut d = day as f64;
             if g.tod < rtod - DAY_S / 2.0 {
                 d += 1.0;

@@ -141,7 +141,8 @@ pub fn read_out(
             *v = next("a colour")?.clamp(0.0, 255.0) as u8;
         }
         let nv = next("a view count")?;
-        for _ in 0..(nv.max(0.0) as usize) * 4 {
+        // A hostile count ends at the file's last token (the `next` error), not in an overflow.
+        for _ in 0..(nv.max(0.0) as usize).saturating_mul(4) {
             next("a view (image, key, x, y)")?;
         }
         set.points.push(SparsePoint {
@@ -210,4 +211,27 @@ pub fn write_out(
         Ok(())
     })?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// fuzz/regressions/bundler/crash-e1cadbfe…: a point's view count of 1e19 overflowed
+    /// `count * 4` before reading the views; now the file ends in a named error.
+    #[test]
+    fn huge_view_count_is_an_error_not_an_overflow() {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("bundle.out");
+        let list = d.path().join("list.txt");
+        std::fs::write(
+            &out,
+            "# Bundle file v0.3\n1 1\n500 0 0\n1 0 0\n0 1 0\n0 0 1\n0 0 0\n\
+             0 0 5\n255 0 0\n1e19 0 0 1.0 2.0\n",
+        )
+        .unwrap();
+        std::fs::write(&list, "a.png\n").unwrap();
+        let e = read_out(&out, &list, &|_| Some((100, 100))).unwrap_err();
+        assert!(e.to_string().contains("bundle.out"), "{e}");
+    }
 }
