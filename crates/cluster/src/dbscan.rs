@@ -281,18 +281,25 @@ fn split_by<'a, T>(mut v: &'a mut [T], b: &[usize]) -> Vec<&'a mut [T]> {
 /// Sorted points per parallel work block.
 const BLOCK_POINTS: usize = 1 << 14;
 
-/// DBSCAN with core flags and counters.
-pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
-    let n = points.len();
-    if cfg.validate().is_err() || n == 0 {
-        return DbscanResult {
+impl DbscanResult {
+    /// Every one of `n` points noise (invalid parameters, an empty cloud, no cell).
+    fn all_noise(n: usize) -> Self {
+        DbscanResult {
             labels: vec![-1; n],
             core: vec![false; n],
             stats: DbscanStats {
                 noise: n,
                 ..Default::default()
             },
-        };
+        }
+    }
+}
+
+/// DBSCAN with core flags and counters.
+pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
+    let n = points.len();
+    if cfg.validate().is_err() || n == 0 {
+        return DbscanResult::all_noise(n);
     }
     let e = Eps::new(cfg.eps);
     let min_samples = cfg.min_samples;
@@ -300,14 +307,7 @@ pub fn dbscan_full(points: &[[f32; 3]], cfg: &DbscanConfig) -> DbscanResult {
     let mut g = grid::build(points, cfg.eps / 3f64.sqrt() * (1.0 - 1e-6), 2);
     let ncells = g.n_cells();
     if ncells == 0 {
-        return DbscanResult {
-            labels: vec![-1; n],
-            core: vec![false; n],
-            stats: DbscanStats {
-                noise: n,
-                ..Default::default()
-            },
-        };
+        return DbscanResult::all_noise(n);
     }
     let bounds = grid::blocks(&g, BLOCK_POINTS);
     let nblocks = bounds.len() - 1;
