@@ -1,4 +1,6 @@
 #![no_main]
+// `init` exits before libFuzzer starts, on purpose: what the macro puts after it never runs.
+#![allow(unreachable_code)]
 //! Not a fuzz target: writes the seed corpora ([`fruitcloud_fuzz::seeds`]) to
 //! `$FRUITCLOUD_SEED_DIR/<target>/` and exits before libFuzzer starts. It is built as one of the
 //! fuzz binaries so that it shares their (instrumented) build instead of compiling every crate

@@ -34,3 +34,37 @@ fn mat_with_a_non_ascii_variable_name() {
 fn npy_with_an_empty_descr() {
     replay("cloud_npy", Format::Npy);
 }
+
+/// A LAS 1.4 header whose 64-bit point count × record length passes 2^64: `las` overflows on
+/// it, so the header check must refuse it first, at the count's offset — not the panic guard.
+fn refuses_overflowing_count(target: &str, input: &str, format: Format) {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/regressions")
+        .join(target)
+        .join(input);
+    let e = read(&p, Some(format))
+        .expect_err("an overflowing point count")
+        .to_string();
+    assert!(e.contains(input), "{e}");
+    assert!(e.contains("byte offset 247"), "{e}");
+    assert!(e.contains("fit in 2^64 bytes"), "{e}");
+    assert!(!e.contains("made the decoder fail"), "{e}");
+}
+
+#[test]
+fn cloud_las_crash_1e8af42b302258783a47db4ff92cf58120454462() {
+    refuses_overflowing_count(
+        "cloud_las",
+        "crash-1e8af42b302258783a47db4ff92cf58120454462",
+        Format::Las,
+    );
+}
+
+#[test]
+fn cloud_laz_crash_fd0ebca515d20aaddd962d3d476b8b4949febcad() {
+    refuses_overflowing_count(
+        "cloud_laz",
+        "crash-fd0ebca515d20aaddd962d3d476b8b4949febcad",
+        Format::Laz,
+    );
+}

@@ -292,6 +292,22 @@ fn check_header(path: &Path, flen: u64, b: &[u8]) -> Result<RawHeader> {
             format!("{n_vlrs}"),
         ));
     }
+    // `las` sizes the point data as offset + count × record length in u64 (its count: the legacy
+    // field when non-zero, else the 1.4 one) and overflows on absurd counts, compressed or not.
+    let legacy = u32_at(107);
+    let las_count = if legacy != 0 { legacy } else { count };
+    if las_count
+        .checked_mul(record_len)
+        .and_then(|v| v.checked_add(offset_to_points))
+        .is_none()
+    {
+        let at = if legacy != 0 { 107 } else { 247 };
+        return Err(err(
+            at,
+            format!("a point count whose {record_len}-byte records fit in 2^64 bytes"),
+            format!("{las_count}"),
+        ));
+    }
     let compressed = format_id & 0xc0 != 0;
     let base = format_id & 0x3f;
     if base > 10 {

@@ -166,6 +166,9 @@ fn numbers(path: &Path, n: &Node, count: usize) -> Result<Vec<f64>> {
     Ok(v)
 }
 
+/// How far from orthonormal a rotation read from the XML may be (its files print 15+ digits).
+const ROTATION_TOL: f64 = 1e-4;
+
 /// A similarity `p_out = s·R·p_in + T`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Similarity {
@@ -201,6 +204,16 @@ fn read_similarity(path: &Path, n: &Node) -> Result<Similarity> {
     if let Some(r) = n.child("rotation") {
         let v = numbers(path, r, 9)?;
         s.rotation = [[v[0], v[1], v[2]], [v[3], v[4], v[5]], [v[6], v[7], v[8]]];
+        // A non-rotation would later hang `UnitQuaternion::from_matrix` (it iterates until it
+        // converges) and is no chunk transform anyway.
+        if !super::is_rotation(&s.rotation, ROTATION_TOL) {
+            return Err(Error::format(
+                path,
+                Location::Offset(r.offset),
+                "a rotation matrix (orthonormal, determinant +1) in <rotation>",
+                format!("{v:?}"),
+            ));
+        }
     }
     if let Some(t) = n.child("translation") {
         let v = numbers(path, t, 3)?;
@@ -208,6 +221,14 @@ fn read_similarity(path: &Path, n: &Node) -> Result<Similarity> {
     }
     if let Some(k) = n.child("scale") {
         s.scale = numbers(path, k, 1)?[0];
+        if s.scale <= 0.0 {
+            return Err(Error::format(
+                path,
+                Location::Offset(k.offset),
+                "a positive <scale>",
+                format!("{}", s.scale),
+            ));
+        }
     }
     Ok(s)
 }
@@ -425,6 +446,22 @@ pub fn read_xml(path: &Path) -> Result<CameraSet> {
             ));
         }
         let rc = rc / sc;
+        // Only a rotation times a scale is a camera pose; anything else would also make
+        // `UnitQuaternion::from_matrix` below iterate without converging (fuzz metashape_xml
+        // timeout-e74e…).
+        let rows = [
+            [rc[(0, 0)], rc[(0, 1)], rc[(0, 2)]],
+            [rc[(1, 0)], rc[(1, 1)], rc[(1, 2)]],
+            [rc[(2, 0)], rc[(2, 1)], rc[(2, 2)]],
+        ];
+        if !super::is_rotation(&rows, ROTATION_TOL) {
+            return Err(Error::format(
+                path,
+                Location::Offset(tn.offset),
+                format!("camera {label:?}: a rotation times a scale in <transform>"),
+                format!("{m:?}"),
+            ));
+        }
         let mut centre = tc;
         let mut rot = rc;
         if let Some(comp) = c.attr("component_id").and_then(|id| components.get(id)) {
