@@ -258,3 +258,74 @@ fn bad_input_fails_clearly() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("m.json"));
 }
+
+/// The CLI streams its inputs (cluster::stream: chunks, only the points above the reflectance
+/// threshold held); its detections, metrics and labelled cloud must equal the whole-cloud
+/// pipeline on the merged files, byte for byte, whatever the chunk size.
+#[test]
+fn streamed_detect_equals_the_whole_cloud_pipeline() {
+    let dir = tempfile::tempdir().unwrap();
+    let (c1, g1) = write_scene(dir.path(), "e", 30, 7);
+    // The second pass as LAS, 120 m away (another origin), with an extra column.
+    let (mut cloud2, _) = scene(20, 8);
+    cloud2.origin = [120.0, -40.0, 3.0];
+    let n2 = cloud2.len();
+    cloud2.set_extra("range", (0..n2).map(|i| (i % 97) as f64 * 0.25).collect());
+    let c2 = dir.path().join("w.las");
+    pointcloud::io::write(&c2, &cloud2, None).unwrap();
+
+    let merged = {
+        let a = pointcloud::io::read(&c1, None).unwrap();
+        let b = pointcloud::io::read(&c2, None).unwrap();
+        PointCloud::concat(&[a, b], Some(&[0, 1])).unwrap()
+    };
+    let cfg = cluster::pipeline::DetectConfig::default();
+    let want = cluster::pipeline::detect(&merged, &cfg, None).unwrap();
+    assert!(want.detections.len() > 20, "{}", want.detections.len());
+    let want_json = dir.path().join("want.json");
+    pointcloud::detection::write_json(&want_json, &want.detections).unwrap();
+    let gt = pointcloud::gt::read_annotations(&g1).unwrap();
+    let want_m = cluster::eval::evaluate_cloud(&merged, &want.detections, &gt, &Default::default())
+        .unwrap()
+        .metrics;
+    let mut labelled = merged.clone();
+    labelled.cluster_id = Some(want.cluster_ids.clone());
+    labelled.set_extra(
+        "detection_id",
+        want.detection_ids.iter().map(|&d| f64::from(d)).collect(),
+    );
+
+    for (chunk, out_ext) in [("777", "ply"), ("100000", "las")] {
+        let want_cloud = dir.path().join(format!("want.{out_ext}"));
+        pointcloud::io::write(&want_cloud, &labelled, None).unwrap();
+        let got_cloud = dir.path().join(format!("got{chunk}.{out_ext}"));
+        let v = run_json(bin().args([
+            "detect",
+            c1.to_str().unwrap(),
+            c2.to_str().unwrap(),
+            "--chunk-points",
+            chunk,
+            "--gt",
+            g1.to_str().unwrap(),
+            "-o",
+            got_cloud.to_str().unwrap(),
+            "--json",
+        ]));
+        let got_json = got_cloud.with_extension("json");
+        assert_eq!(
+            std::fs::read(&got_json).unwrap(),
+            std::fs::read(&want_json).unwrap(),
+            "detections, chunk {chunk}"
+        );
+        assert_eq!(
+            std::fs::read(&got_cloud).unwrap(),
+            std::fs::read(&want_cloud).unwrap(),
+            "labelled cloud, chunk {chunk}"
+        );
+        assert_eq!(v["summary"]["n_input"], merged.len(), "{v}");
+        assert_eq!(v["summary"]["n_reflectance"], want.summary.n_reflectance);
+        assert_eq!(v["summary"]["n_sor"], want.summary.n_sor);
+        assert_eq!(v["summary"]["n_clusters"], want.summary.n_clusters);
+        assert_eq!(v["metrics"], serde_json::to_value(&want_m).unwrap());
+    }
+}

@@ -21,6 +21,7 @@ pub mod pipeline;
 pub mod sor;
 pub mod sphere;
 pub mod split;
+pub mod stream;
 pub mod svm;
 pub mod yield_model;
 

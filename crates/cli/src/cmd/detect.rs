@@ -1,15 +1,16 @@
 //! `fruitcloud detect CLOUD... -o DETECTIONS` — the LiDAR fruit-detection pipeline of P4/P5
-//! (`cluster::pipeline::detect`). Several clouds (passes) are merged first, each tagged with its
-//! pass id. Writes the detections and, next to them, the cloud with its cluster ids.
+//! (`cluster::pipeline::detect`, streamed by `cluster::stream`: the files are read in chunks and
+//! only the points that pass the reflectance threshold are held). Several clouds (passes) are
+//! merged, each tagged with its pass id. Writes the detections and, next to them, the cloud with its cluster ids.
 
 use crate::common::Common;
 use anyhow::{Context, Result};
-use cluster::eval::{EvalConfig, evaluate_cloud};
+use cluster::eval::EvalConfig;
 use cluster::fp::FpMethod;
-use cluster::pipeline::{DetectConfig, detect};
+use cluster::pipeline::DetectConfig;
 use cluster::split::SplitMethod;
+use cluster::stream::evaluate as evaluate_stream;
 use cluster::svm::Models;
-use pointcloud::PointCloud;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -47,6 +48,10 @@ pub struct Args {
     /// Do not write the cloud with cluster ids.
     #[arg(long)]
     no_cloud: bool,
+    /// Points read per chunk (memory: one chunk plus the points that pass the reflectance
+    /// threshold; default 65536).
+    #[arg(long, value_name = "N")]
+    chunk_points: Option<usize>,
     #[command(flatten)]
     common: Common,
 }
@@ -96,22 +101,28 @@ pub fn run(args: Args) -> Result<()> {
         ),
     };
 
-    let sp = crate::common::spinner("reading");
-    let mut clouds = Vec::with_capacity(args.clouds.len());
-    for p in &args.clouds {
-        clouds.push(
-            pointcloud::io::read(p, None).with_context(|| format!("reading {}", p.display()))?,
-        );
-    }
-    let cloud = if clouds.len() == 1 {
-        clouds.pop().unwrap_or_default()
-    } else {
-        let ids: Vec<u16> = (0..clouds.len() as u16).collect();
-        PointCloud::concat(&clouds, Some(&ids)).context("merging the input clouds")?
-    };
-    drop(clouds);
-    sp.set_message("detecting");
-    let out = detect(&cloud, &cfg, models.as_ref()).context("detection")?;
+    // Streaming: the reflectance threshold runs while the files are read in chunks, and only the
+    // points that pass are held (cluster::stream); the labelled cloud is a second streaming pass.
+    let chunk = args.chunk_points.unwrap_or(cluster::stream::CHUNK_POINTS);
+    let total: u64 = args
+        .clouds
+        .iter()
+        .map(|p| {
+            pointcloud::io::open_reader(p, None)
+                .ok()
+                .and_then(|r| r.len_hint())
+                .unwrap_or(0)
+        })
+        .sum();
+    let bar = crate::common::progress(total.max(1), "reading");
+    let pre = cluster::stream::prefilter(&args.clouds, &cfg.reflectance, chunk, |n| {
+        bar.set_position(n)
+    })
+    .with_context(|| format!("reading {}", join(&args.clouds)))?;
+    bar.finish_and_clear();
+    let sp = crate::common::spinner("detecting");
+    let out =
+        cluster::stream::detect_prefiltered(&pre, &cfg, models.as_ref()).context("detection")?;
     sp.finish_and_clear();
 
     match ext(&det_path).as_str() {
@@ -120,14 +131,17 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mut outputs = json!({ "detections": det_path });
     if !args.no_cloud {
-        let mut c = cloud.clone();
-        c.cluster_id = Some(out.cluster_ids.clone());
-        c.set_extra(
-            "detection_id",
-            out.detection_ids.iter().map(|&d| f64::from(d)).collect(),
-        );
-        pointcloud::io::write(&cloud_path, &c, None)
-            .with_context(|| format!("writing {}", cloud_path.display()))?;
+        let bar = crate::common::progress(pre.n_input().max(1), "writing");
+        cluster::stream::write_labelled(
+            &pre,
+            &out,
+            &cloud_path,
+            &pointcloud::io::WriteOptions::default(),
+            chunk,
+            |n| bar.set_position(n),
+        )
+        .with_context(|| format!("writing {}", cloud_path.display()))?;
+        bar.finish_and_clear();
         outputs["cloud"] = json!(cloud_path);
     }
 
@@ -159,7 +173,8 @@ pub fn run(args: Args) -> Result<()> {
         if let Some(n) = args.field_count {
             ecfg.field_count = Some(n);
         }
-        let ev = evaluate_cloud(&cloud, &out.detections, &gt, &ecfg)?;
+        // Detections index the merged input; the kept points carry every detection's points.
+        let ev = evaluate_stream(&pre, &out.detections, &gt, &ecfg)?;
         let m = &ev.metrics;
         crate::say!(
             "vs {} annotated fruits: DR {:.3} R {:.3} P {:.3} F1 {:.3} (TP {} FP {} MD {}); P4 Success_L {:.3} FDR_L {:.3} Success_ID {:.3} FDR_ID {:.3}",
@@ -182,4 +197,12 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     args.common.emit(&summary)
+}
+
+fn join(paths: &[PathBuf]) -> String {
+    paths
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -417,8 +417,9 @@ impl RowBuilder {
     }
 }
 
-/// Appends `src`'s points to `dst` (same columns; `src` re-expressed on `dst`'s origin).
-pub(crate) fn append(dst: &mut PointCloud, src: PointCloud) {
+/// Appends `src`'s points to `dst` (same columns — e.g. two chunks of one [`super::CloudReader`];
+/// `src` re-expressed on `dst`'s origin).
+pub fn append(dst: &mut PointCloud, src: PointCloud) {
     let mut src = src;
     if src.origin != dst.origin {
         src.set_origin(dst.origin);
