@@ -420,9 +420,8 @@ fn fuzz_gnss_navsatfix_crash_52dda78270603acb65d2dc4109ec70bbcd631a0f() {
     )
     .unwrap();
     georef(d.path(), &lidar, &g, &["--gnss-format", "navsatfix"]).fails_with(&[
-        "fix.mcap, byte offset",
-        "expected a readable MCAP record, found a record (opcode 0x74) of ",
-        "bytes, over the limit of 16777216 bytes for a file of 1502 bytes",
+        "fix.mcap, byte offset 1464",
+        "expected a record (opcode 0x74) ending within the file of 1502 bytes, found a declared length of 14417283096651785333 bytes",
     ]);
     assert!(!d.path().join("row.ply").exists());
 }

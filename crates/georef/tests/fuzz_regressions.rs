@@ -41,3 +41,13 @@ fn gnss_nmea_crash_db87e4a105f000ed0d461bb9ff167fbd9006f76e() {
         "nmea",
     );
 }
+
+#[test]
+fn gnss_navsatfix_crash_a4e2a0c32f4ef3697fb759cd10419a41953e9a86() {
+    replay(
+        "gnss_navsatfix",
+        "crash-a4e2a0c32f4ef3697fb759cd10419a41953e9a86",
+        georef::GnssFormat::Navsatfix,
+        "mcap",
+    );
+}

@@ -68,3 +68,23 @@ fn cloud_laz_crash_fd0ebca515d20aaddd962d3d476b8b4949febcad() {
         Format::Laz,
     );
 }
+
+/// A LAS 1.4 layered chunk whose extra-bytes layer starts with FF FF FF FF: `laz` 0.12's symbol
+/// decoder then indexed past its table (`index out of bounds` in `decoders.rs:171`; the panic
+/// guard caught it, libFuzzer aborts on any panic). The layer walk refuses it at the layer.
+#[test]
+fn cloud_laz_crash_4fb974a9bf730e76856a1a901f5c661353022aea() {
+    let input = "crash-4fb974a9bf730e76856a1a901f5c661353022aea";
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/regressions/cloud_laz")
+        .join(input);
+    let e = read(&p, Some(Format::Laz))
+        .expect_err("a corrupt layer")
+        .to_string();
+    assert!(e.contains(input), "{e}");
+    assert!(
+        e.contains("starting with an arithmetic code value below FF FF FF FF"),
+        "{e}"
+    );
+    assert!(!e.contains("made the decoder fail"), "{e}");
+}

@@ -118,7 +118,98 @@ struct RawMessage {
 type Channels = std::collections::HashMap<u16, (String, u16, String)>;
 type Schemas = std::collections::HashMap<u16, String>;
 
+/// Checks what the `mcap` reader trusts without checking: every top-level record must end within
+/// the file, and every record inside an uncompressed chunk within the chunk's records (`mcap`
+/// 0.26 subtracts such a record's length from the bytes left in the chunk, an overflow when it
+/// is longer: a panic with overflow checks, a runaway read without). Compressed chunks are
+/// bounded by the decompressor. Stops at the footer, at a record the file cuts short (the
+/// reader reports those), or at bytes that are no MCAP file.
+fn check_mcap_records(path: &Path, bytes: &[u8]) -> Result<()> {
+    const HEAD: u64 = 9;
+    let len = bytes.len() as u64;
+    let u64_at = |o: u64| -> Option<u64> {
+        let o = usize::try_from(o).ok()?;
+        Some(u64::from_le_bytes(
+            bytes.get(o..o.checked_add(8)?)?.try_into().ok()?,
+        ))
+    };
+    let u32_at = |o: u64| -> Option<u32> {
+        let o = usize::try_from(o).ok()?;
+        Some(u32::from_le_bytes(
+            bytes.get(o..o.checked_add(4)?)?.try_into().ok()?,
+        ))
+    };
+    if !bytes.starts_with(b"\x89MCAP0\r\n") {
+        return Ok(());
+    }
+    let mut at = 8u64;
+    while at + HEAD <= len {
+        let op = bytes[at as usize];
+        let Some(rec_len) = u64_at(at + 1) else { break };
+        let body = at + HEAD;
+        if rec_len > len - body {
+            return Err(Error::binary(
+                path,
+                at,
+                format!("a record (opcode 0x{op:02x}) ending within the file of {len} bytes"),
+                format!(
+                    "a declared length of {rec_len} bytes ({} bytes are left after its header)",
+                    len - body
+                ),
+            ));
+        }
+        if op == 0x02 {
+            break;
+        }
+        // Chunk: start, end time, uncompressed size, crc, compression, compressed size, records.
+        if op == 0x06 && rec_len >= 32 {
+            let Some(name_len) = u32_at(body + 28) else {
+                break;
+            };
+            let name_len = u64::from(name_len);
+            if name_len == 0 && rec_len >= 40 {
+                let Some(compressed) = u64_at(body + 32) else {
+                    break;
+                };
+                let records = body + 40;
+                let end = records.saturating_add(compressed).min(body + rec_len);
+                let mut inner = records;
+                while inner < end {
+                    let left = end - inner;
+                    let inner_len = if left >= HEAD {
+                        u64_at(inner + 1)
+                    } else {
+                        None
+                    };
+                    match inner_len {
+                        Some(l) if l <= left - HEAD => inner += HEAD + l,
+                        _ => {
+                            return Err(Error::binary(
+                                path,
+                                inner,
+                                format!(
+                                    "a record ending within its uncompressed chunk ({left} bytes left in the chunk)"
+                                ),
+                                match inner_len {
+                                    Some(l) => format!(
+                                        "a record (opcode 0x{:02x}) of {l} bytes after its header",
+                                        bytes[inner as usize]
+                                    ),
+                                    None => format!("{left} bytes, less than a record header"),
+                                },
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        at = body + rec_len;
+    }
+    Ok(())
+}
+
 fn read_mcap(path: &Path, bytes: &[u8]) -> Result<(Channels, Schemas, Vec<RawMessage>)> {
+    check_mcap_records(path, bytes)?;
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     let limit = (bytes.len() as u64)
         .saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
@@ -310,7 +401,8 @@ mod tests {
     }
 
     /// fuzz/regressions/gnss_navsatfix/crash-52dda782…: a record declaring 1.4e19 bytes made
-    /// `mcap::MessageStream` abort on the allocation; now a format error naming the limit.
+    /// `mcap::MessageStream` abort on the allocation; now a format error at the record (it
+    /// cannot end within the file).
     #[test]
     fn crash_52dda78270603acb65d2dc4109ec70bbcd631a0f() {
         let bytes = include_bytes!(
@@ -321,8 +413,108 @@ mod tests {
             .to_string();
         assert!(e.contains("fix.mcap"), "{e}");
         assert!(
-            e.contains("opcode 0x74") && e.contains("over the limit of 16777216 bytes"),
+            e.contains("byte offset 1464")
+                && e.contains("a record (opcode 0x74) ending within the file of 1502 bytes")
+                && e.contains("declared length of 14417283096651785333 bytes"),
             "{e}"
+        );
+    }
+
+    /// An MCAP file: magic, an empty Header record, `records`, a Footer, magic.
+    fn mcap_file(records: &[Vec<u8>]) -> Vec<u8> {
+        let rec = |op: u8, body: &[u8]| {
+            let mut r = vec![op];
+            r.extend((body.len() as u64).to_le_bytes());
+            r.extend(body);
+            r
+        };
+        let mut f = b"\x89MCAP0\r\n".to_vec();
+        f.extend(rec(0x01, &[0; 8]));
+        for r in records {
+            f.extend(r);
+        }
+        f.extend(rec(0x02, &[0; 20]));
+        f.extend(b"\x89MCAP0\r\n");
+        f
+    }
+
+    /// An uncompressed chunk holding `inner` (record bytes) as its records.
+    fn plain_chunk(inner: &[u8]) -> Vec<u8> {
+        let mut body = Vec::new();
+        body.extend(0u64.to_le_bytes()); // start time
+        body.extend(0u64.to_le_bytes()); // end time
+        body.extend((inner.len() as u64).to_le_bytes()); // uncompressed size
+        body.extend(0u32.to_le_bytes()); // crc (0: unchecked)
+        body.extend(0u32.to_le_bytes()); // compression "" (uncompressed)
+        body.extend((inner.len() as u64).to_le_bytes()); // compressed size
+        body.extend(inner);
+        let mut r = vec![0x06];
+        r.extend((body.len() as u64).to_le_bytes());
+        r.extend(body);
+        r
+    }
+
+    /// fuzz/regressions/gnss_navsatfix/crash-a4e2a0c3…: a chunk declaring 394758 bytes in a file
+    /// of 232, whose uncompressed records overran it (`mcap` 0.26 panicked: `attempt to subtract
+    /// with overflow` at `linear_reader.rs:745`). Now refused at the chunk's offset.
+    #[test]
+    fn crash_a4e2a0c32f4ef3697fb759cd10419a41953e9a86() {
+        let bytes = include_bytes!(
+            "../../../../fuzz/regressions/gnss_navsatfix/crash-a4e2a0c32f4ef3697fb759cd10419a41953e9a86"
+        );
+        let e = parse(Path::new("fix.mcap"), bytes, "/fix", StampSource::Header)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("fix.mcap") && e.contains("offset 80"), "{e}");
+        assert!(
+            e.contains("opcode 0x06) ending within the file of 232 bytes") && e.contains("394758"),
+            "{e}"
+        );
+    }
+
+    /// The same overrun with a chunk that ends within the file: a record inside the uncompressed
+    /// chunk declares more bytes than the chunk has left.
+    #[test]
+    fn a_record_overrunning_its_uncompressed_chunk_is_refused_at_its_offset() {
+        let mut inner = vec![0x04];
+        inner.extend(30u64.to_le_bytes());
+        inner.extend([0; 20]);
+        let bytes = mcap_file(&[plain_chunk(&inner)]);
+        let e = parse(Path::new("fix.mcap"), &bytes, "/fix", StampSource::Header)
+            .unwrap_err()
+            .to_string();
+        // magic 8 + header 17 + chunk head 9 + 40.
+        assert!(e.contains("fix.mcap") && e.contains("offset 74"), "{e}");
+        assert!(
+            e.contains("a record ending within its uncompressed chunk (29 bytes left")
+                && e.contains("opcode 0x04) of 30 bytes"),
+            "{e}"
+        );
+        let e = parse(
+            Path::new("fix.mcap"),
+            &mcap_file(&[plain_chunk(&[0x04, 1, 2])]),
+            "/fix",
+            StampSource::Header,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("3 bytes, less than a record header"), "{e}");
+        // A well-formed uncompressed chunk still reads (no messages on the topic).
+        let mut ok = vec![0x04];
+        ok.extend(3u64.to_le_bytes());
+        ok.extend([0; 3]);
+        let r = parse(
+            Path::new("fix.mcap"),
+            &mcap_file(&[plain_chunk(&ok)]),
+            "/fix",
+            StampSource::Header,
+        );
+        assert!(
+            r.as_ref()
+                .err()
+                .is_none_or(|e| !e.to_string().contains("ending within")),
+            "{:?}",
+            r.err()
         );
     }
 }

@@ -138,6 +138,10 @@ pub(crate) struct RecordScan {
     head: Vec<u8>,
     /// The footer was seen: only the closing magic follows.
     done: bool,
+    /// Inside an uncompressed chunk: file offsets of its next record and of the end of its
+    /// records (`mcap` 0.26 subtracts each such record's length from the chunk's bytes left
+    /// without checking it: an overflow panic, or a runaway read without overflow checks).
+    inner: Option<(u64, u64)>,
 }
 
 /// A hostile or damaged record header: `(offset, expected, found)`.
@@ -151,6 +155,7 @@ impl RecordScan {
             next: 8,
             head: Vec::new(),
             done: false,
+            inner: None,
         }
     }
 
@@ -159,16 +164,39 @@ impl RecordScan {
     pub(crate) fn feed(&mut self, start: u64, bytes: &[u8]) -> std::result::Result<(), ScanError> {
         let end = start + bytes.len() as u64;
         while !self.done {
-            let at = self.next + self.head.len() as u64;
+            let base = match self.inner {
+                Some((n, e)) if n == e => {
+                    self.inner = None;
+                    continue;
+                }
+                Some((n, e)) if e - n < 9 => {
+                    return Err((
+                        n,
+                        "a record header within its uncompressed chunk".into(),
+                        format!("{} bytes left in the chunk", e - n),
+                    ));
+                }
+                Some((n, _)) => n,
+                None => self.next,
+            };
+            let at = base + self.head.len() as u64;
             if at < start || at >= end {
                 return Ok(());
             }
-            let want = self.head_len();
+            let want = if self.inner.is_some() {
+                9
+            } else {
+                self.head_len()
+            };
             let from = (at - start) as usize;
             let k = (want - self.head.len()).min(bytes.len() - from);
             self.head.extend_from_slice(&bytes[from..from + k]);
-            if self.head.len() == want && self.head_len() == want {
-                self.check()?;
+            if self.head.len() == want {
+                if self.inner.is_some() {
+                    self.check_inner()?;
+                } else if self.head_len() == want {
+                    self.check()?;
+                }
             }
         }
         Ok(())
@@ -259,11 +287,37 @@ impl RecordScan {
                     format!("{uncompressed}"),
                 ));
             }
+            if name.is_empty() {
+                let records = body + 40 + cl as u64;
+                self.inner = Some((records, records.saturating_add(compressed)));
+            }
         }
         if op == 0x02 {
             self.done = true;
         }
         self.next = body.saturating_add(len);
+        self.head.clear();
+        Ok(())
+    }
+
+    /// Checks the head of the next record inside an uncompressed chunk (see [`Self::inner`]).
+    fn check_inner(&mut self) -> std::result::Result<(), ScanError> {
+        let (n, e) = self.inner.expect("inside a chunk");
+        let (op, len) = (
+            self.head[0],
+            u64::from_le_bytes(self.head[1..9].try_into().expect("8 bytes")),
+        );
+        let left = e - n - 9;
+        if len > left {
+            return Err((
+                n,
+                format!(
+                    "a record ending within its uncompressed chunk ({left} bytes left after its header)"
+                ),
+                format!("a record (opcode 0x{op:02x}) of {len} bytes"),
+            ));
+        }
+        self.inner = Some((n + 9 + len, e));
         self.head.clear();
         Ok(())
     }
@@ -623,6 +677,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("compression name of at most 64 bytes"), "{e}");
+    }
+
+    /// A record inside an uncompressed chunk longer than the chunk's bytes left: `mcap` 0.26
+    /// panicked (`attempt to subtract with overflow`, `linear_reader.rs:745`; found by the
+    /// gnss_navsatfix fuzzer through the same reader, crash-a4e2a0c3…). Refused at its offset.
+    #[test]
+    fn a_record_overrunning_its_uncompressed_chunk_is_refused_at_its_offset() {
+        let mut inner = record(0x04, &[0; 20]);
+        inner[1..9].copy_from_slice(&30u64.to_le_bytes());
+        let footer = record(0x02, &[0; 20]);
+        let mut f = file(&[chunk(29, "", &inner), footer.clone()]);
+        f.extend(mcap::MAGIC);
+        let e = read_all("inner.mcap", &f).unwrap_err().to_string();
+        // magic 8 + header 17 + chunk head 9 + 40.
+        assert!(e.contains("inner.mcap, byte offset 74"), "{e}");
+        assert!(
+            e.contains(
+                "a record ending within its uncompressed chunk (20 bytes left after its header)"
+            ) && e.contains("a record (opcode 0x04) of 30 bytes"),
+            "{e}"
+        );
+        let mut f = file(&[chunk(3, "", &[0x04, 1, 2]), footer]);
+        f.extend(mcap::MAGIC);
+        let e = read_all("short.mcap", &f).unwrap_err().to_string();
+        assert!(e.contains("short.mcap, byte offset 74"), "{e}");
+        assert!(e.contains("3 bytes left in the chunk"), "{e}");
     }
 
     #[test]

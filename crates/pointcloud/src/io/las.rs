@@ -434,6 +434,30 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
                 format!("layer sizes summing to {sizes} bytes (a corrupt chunk)"),
             ));
         }
+        // Each non-empty layer starts an arithmetic decoder with its first 4 bytes (big-endian)
+        // as the code value, which must lie below the initial interval length, 0xFFFF_FFFF: no
+        // encoder writes FF FF FF FF there, and from it `laz` 0.12's symbol decoder drifts out
+        // of its tables (fuzz cloud_laz/crash-4fb9…: `index out of bounds` in `decoders.rs`).
+        let mut layer = pos + head;
+        for (k, b) in buf[4..].chunks_exact(4).enumerate() {
+            let size = u64::from(u32::from_le_bytes(b.try_into().expect("4 bytes")));
+            if size >= 4 {
+                let mut init = [0u8; 4];
+                f.seek(SeekFrom::Start(layer))
+                    .map_err(|e| Error::io(path, e))?;
+                f.read_exact(&mut init).map_err(|e| Error::io(path, e))?;
+                if init == [0xff; 4] {
+                    return Err(err(
+                        layer,
+                        format!(
+                            "LAZ chunk {chunk}'s layer {k} starting with an arithmetic code value below FF FF FF FF"
+                        ),
+                        "FF FF FF FF (no LASzip encoder writes it; a corrupt chunk)".into(),
+                    ));
+                }
+            }
+            layer += size;
+        }
         points += n.max(1);
         pos += head + sizes;
         chunk += 1;
