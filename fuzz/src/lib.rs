@@ -129,6 +129,7 @@ pub fn velodyne_calibration(data: &[u8]) {
 
 /// A cloud file of extension `ext` read chunk by chunk with the streaming reader.
 pub fn cloud(ext: &str, data: &[u8]) {
+    tolerate_laz_overflow_checks();
     let path = scratch_file(&format!("input.{ext}"), data);
     let Ok(mut reader) = pointcloud::io::open_reader(&path, None) else {
         return;
@@ -143,6 +144,29 @@ pub fn cloud(ext: &str, data: &[u8]) {
         }
     }
     panic!("the {ext} reader yields chunks without end");
+}
+
+/// Lets an integer-overflow panic raised inside the `laz` crate unwind to
+/// `pointcloud::io::las`'s panic guard (which makes it a format error) instead of aborting.
+/// cargo-fuzz builds every crate with overflow checks; `laz` 0.12's decoders multiply decoded
+/// values in `i32` as LASzip does (fuzz cloud_laz/crash-1769…: `point6.rs:788`, GPS time
+/// difference × 500), which wraps in fruitcloud's release builds and in LASzip. Corrupt
+/// arithmetic-coded data cannot be checked before decoding, so these are no findings. Any
+/// other panic still aborts (the hook libFuzzer installed runs for it).
+fn tolerate_laz_overflow_checks() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        let libfuzzer_hook = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            let in_laz = info.location().is_some_and(|l| l.file().contains("/laz-"));
+            let overflow = info
+                .payload_as_str()
+                .is_some_and(|m| m.starts_with("attempt to ") && m.ends_with(" with overflow"));
+            if !(in_laz && overflow) {
+                libfuzzer_hook(info);
+            }
+        }));
+    });
 }
 
 /// A GRAP annotation file (one fruit) and, the same text, a field-counts CSV.

@@ -51,3 +51,13 @@ fn gnss_navsatfix_crash_a4e2a0c32f4ef3697fb759cd10419a41953e9a86() {
         "mcap",
     );
 }
+
+#[test]
+fn gnss_navsatfix_crash_f0da6169d3aec3de79d4322bac91093e99406e3d() {
+    replay(
+        "gnss_navsatfix",
+        "crash-f0da6169d3aec3de79d4322bac91093e99406e3d",
+        georef::GnssFormat::Navsatfix,
+        "mcap",
+    );
+}

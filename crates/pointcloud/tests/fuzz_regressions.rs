@@ -13,7 +13,8 @@ fn replay(target: &str, format: Format) {
         let p = e.unwrap().path();
         // A panic inside the reader fails the test; an error naming the file is the expected end.
         if let Err(e) = read(&p, Some(format)) {
-            assert!(e.to_string().contains("crash-"), "{e}");
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(e.to_string().contains(&name), "{e}");
         }
         n += 1;
     }
@@ -87,4 +88,76 @@ fn cloud_laz_crash_4fb974a9bf730e76856a1a901f5c661353022aea() {
         "{e}"
     );
     assert!(!e.contains("made the decoder fail"), "{e}");
+}
+
+/// A LAZ chunk table declaring 2812782503 chunks: `laz` 0.12 reserved 16 bytes for each (a
+/// 45 GB allocation, an abort). The chunk count is refused first: each chunk starts with a raw
+/// 48-byte point, and 299 bytes of point data come before the table.
+#[test]
+fn cloud_laz_crash_370580d69866e7af10eea70d4dd8c006c75e966c() {
+    let input = "crash-370580d69866e7af10eea70d4dd8c006c75e966c";
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/regressions/cloud_laz")
+        .join(input);
+    let e = read(&p, Some(Format::Laz))
+        .expect_err("an impossible chunk count")
+        .to_string();
+    assert!(e.contains(input), "{e}");
+    assert!(e.contains("byte offset 2035"), "{e}");
+    assert!(
+        e.contains("a LAZ chunk table of at most 7 chunks") && e.contains("2812782503 chunks"),
+        "{e}"
+    );
+}
+
+fn regression_error(target: &str, input: &str, format: Format) -> String {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/regressions")
+        .join(target)
+        .join(input);
+    let e = read(&p, Some(format))
+        .expect_err("a hostile input")
+        .to_string();
+    assert!(e.contains(input), "{e}");
+    e
+}
+
+/// An npy of shape (0, 2^64 − 1): the unnamed column layout overflowed its capacity (a panic).
+/// A row of K values must now fit in the file, even for N = 0.
+#[test]
+fn cloud_npy_crash_d180e83ff196fad7eac934ed243f8a9ecb0e4c36() {
+    let e = regression_error(
+        "cloud_npy",
+        "crash-d180e83ff196fad7eac934ed243f8a9ecb0e4c36",
+        Format::Npy,
+    );
+    assert!(
+        e.contains("a row of K values of 8 bytes within the file of 135 bytes"),
+        "{e}"
+    );
+}
+
+/// A MAT variable of 0×10944768 (an empty matrix with 11 million columns): the column layout
+/// grew past libFuzzer's 2 GB limit. Numeric variables now have at most 65536 columns.
+#[test]
+fn cloud_mat_oom_ecfb3e18f5459d033792b7a1d510bffb1559858d() {
+    let e = regression_error(
+        "cloud_mat",
+        "oom-ecfb3e18f5459d033792b7a1d510bffb1559858d",
+        Format::Mat,
+    );
+    assert!(e.contains("a matrix of at most 65536 columns"), "{e}");
+}
+
+/// Corrupt Point14 data on which `laz` 0.12 multiplies a GPS time difference by 500 in `i32`
+/// (`point6.rs:788`): with overflow checks (this debug build, cargo-fuzz) a panic, which the
+/// reader's guard turns into a format error; release builds wrap as LASzip does. Either way no
+/// panic leaves the reader.
+#[test]
+fn cloud_laz_crash_1769bd425712db7c862967f48cbcb9613dca8d68() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/regressions/cloud_laz/crash-1769bd425712db7c862967f48cbcb9613dca8d68");
+    if let Err(e) = read(&p, Some(Format::Laz)) {
+        assert!(e.to_string().contains("crash-1769"), "{e}");
+    }
 }

@@ -239,6 +239,10 @@ fn read_mcap(path: &Path, bytes: &[u8]) -> Result<(Channels, Schemas, Vec<RawMes
                 reader.notify_read(k);
                 fed += k;
             }
+            // Only the records read here are parsed: `mcap` 0.26's `parse_record` panics on some
+            // others (an Attachment shorter than its header and CRC: `slice index starts at 34
+            // but ends at 32`, fuzz gnss_navsatfix/crash-f0da…).
+            LinearReadEvent::Record { opcode, .. } if !matches!(opcode, 0x03..=0x05) => {}
             LinearReadEvent::Record { opcode, data } => {
                 let rec = mcap::parse_record(opcode, data).map_err(|e| {
                     Error::binary(path, fed as u64, "a readable MCAP record", e.to_string())

@@ -477,6 +477,10 @@ impl<R: Read> McapSource<R> {
                     self.reader.notify_read(n);
                     self.fed += n as u64;
                 }
+                // Only Schema, Channel and Message records are parsed: `mcap` 0.26's
+                // `parse_record` panics on some others (an Attachment shorter than its header
+                // and CRC; fuzz gnss_navsatfix/crash-f0da…, the same reader).
+                LinearReadEvent::Record { opcode, .. } if !matches!(opcode, 0x03..=0x05) => {}
                 LinearReadEvent::Record { opcode, data } => {
                     let rec = mcap::parse_record(opcode, data).map_err(|e| {
                         Error::format(&self.path, self.fed, "a valid MCAP record", e.to_string())
@@ -703,6 +707,24 @@ mod tests {
         let e = read_all("short.mcap", &f).unwrap_err().to_string();
         assert!(e.contains("short.mcap, byte offset 74"), "{e}");
         assert!(e.contains("3 bytes left in the chunk"), "{e}");
+    }
+
+    /// An Attachment record shorter than its header and CRC: `mcap` 0.26's `parse_record`
+    /// panicked (`slice index starts at 32 but ends at 28`; found by the gnss_navsatfix fuzzer,
+    /// crash-f0da…). Records other than Schema, Channel and Message are now skipped unparsed.
+    #[test]
+    fn a_short_attachment_is_skipped_not_parsed() {
+        let mut body = Vec::new();
+        body.extend(0u64.to_le_bytes()); // log time
+        body.extend(0u64.to_le_bytes()); // create time
+        body.extend(0u32.to_le_bytes()); // name ""
+        body.extend(0u32.to_le_bytes()); // media type ""
+        body.extend(0u64.to_le_bytes()); // data length; no data, no CRC
+        let mut f = file(&[record(0x09, &body), record(0x02, &[0; 20])]);
+        f.extend(mcap::MAGIC);
+        if let Err(e) = read_all("attach.mcap", &f) {
+            assert!(e.to_string().contains("attach.mcap"), "{e}");
+        }
     }
 
     #[test]

@@ -465,6 +465,56 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
     Ok(())
 }
 
+/// Checks the chunk count of a LAZ file's chunk table before the `laz` crate reads it: `laz`
+/// 0.12 reserves 16 bytes per declared chunk up front (fuzz cloud_laz/crash-3705…: 2.8e9 chunks,
+/// a 45 GB allocation). Every chunk starts with its first point raw, so the point data before
+/// the table holds at most `bytes / record_len` chunks, and an empty last one. The table is found as `laz` finds it:
+/// the i64 at the start of the point data, else the file's last 8 bytes; without one (or when
+/// it cannot be read) `laz` reports the file itself.
+fn check_laz_chunk_table(path: &Path, flen: u64, raw: &RawHeader) -> Result<()> {
+    let start = raw.offset_to_points;
+    let mut f = open_file(path)?;
+    let mut i64_at = |off: u64| -> Result<Option<i64>> {
+        if off.checked_add(8).is_none_or(|e| e > flen) {
+            return Ok(None);
+        }
+        let mut w = [0u8; 8];
+        f.seek(SeekFrom::Start(off))
+            .and_then(|_| f.read_exact(&mut w))
+            .map_err(|e| Error::io(path, e))?;
+        Ok(Some(i64::from_le_bytes(w)))
+    };
+    let Some(mut table) = i64_at(start)? else {
+        return Ok(());
+    };
+    if table <= start as i64 {
+        match i64_at(flen.saturating_sub(8))? {
+            Some(t) if flen >= 8 && t > start as i64 => table = t,
+            _ => return Ok(()),
+        }
+    }
+    let table = table as u64;
+    let Some(word) = i64_at(table)? else {
+        return Ok(());
+    };
+    let chunks = (word as u64) >> 32;
+    let bytes = table.saturating_sub(start + 8);
+    // A writer may close with an empty chunk (the `laz` crate does for an empty cloud).
+    let most = bytes / raw.record_len.max(1) + 1;
+    if chunks > most {
+        return Err(Error::format(
+            path,
+            Location::Offset(table + 4),
+            format!(
+                "a LAZ chunk table of at most {most} chunks (each but an empty last one starts with a {}-byte point; {bytes} bytes of point data before the table)",
+                raw.record_len
+            ),
+            format!("{chunks} chunks"),
+        ));
+    }
+    Ok(())
+}
+
 /// Where each extra bytes dimension goes.
 #[derive(Debug, Clone)]
 enum Target {
@@ -565,6 +615,9 @@ impl LasReader {
             .read_to_end(&mut head)
             .map_err(|e| Error::io(path, e))?;
         let raw = check_header(path, flen, &head)?;
+        if raw.compressed {
+            check_laz_chunk_table(path, flen, &raw)?;
+        }
         file.seek(SeekFrom::Start(0))
             .map_err(|e| Error::io(path, e))?;
         let reader = guard(path, || {

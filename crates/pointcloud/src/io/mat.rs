@@ -44,6 +44,9 @@ const MX_DOUBLE_CLASS: u32 = 6;
 const HEADER_BYTES: usize = 128;
 /// Largest inflation ratio of deflate (bounds decompressed sizes by the compressed size).
 const MAX_INFLATE_RATIO: u64 = 1032;
+/// Most columns of a numeric variable: the reader lays out every column (a name, a role), so
+/// an empty 0×K matrix must not declare billions (fuzz cloud_mat/oom-ecfb…: 2 GB and counting).
+const MAX_COLUMNS: usize = 1 << 16;
 
 struct Ctx<'a> {
     path: &'a Path,
@@ -177,6 +180,7 @@ fn parse_matrix(cx: &Ctx, b: &[u8], base: u64) -> Result<Option<Var>> {
     let flags = cx.u32(&b[s..s + 4]);
     let class = flags & 0xff;
     let complex = flags & 0x800 != 0;
+    let dims_off = base + next as u64;
     let (ty, s, n, next) = cx.tag(b, next, base)?;
     if ty != MI_INT32 {
         return Err(cx.err(
@@ -203,6 +207,13 @@ fn parse_matrix(cx: &Ctx, b: &[u8], base: u64) -> Result<Option<Var>> {
         return Ok(None);
     }
     let (rows, cols) = (dims[0], dims[1]);
+    if numeric && cols > MAX_COLUMNS {
+        return Err(cx.err(
+            dims_off,
+            format!("a matrix of at most {MAX_COLUMNS} columns (variable {name})"),
+            format!("{rows}×{cols}"),
+        ));
+    }
     let real_off = base + next as u64;
     let (ty, s, n, _) = cx.tag(b, next, base)?;
     let data = cx.numbers(ty, &b[s..s + n], real_off)?;

@@ -218,6 +218,16 @@ impl NpyReader {
                 format!("shape ({shape})"),
             ));
         }
+        // One row must fit in the file, even for N = 0: the column layout is built per column
+        // (fuzz cloud_npy/crash-d180…: shape (0, 2^63) overflowed its capacity).
+        if (k as u128) * (size as u128) > u128::from(flen) {
+            return Err(err(
+                path,
+                start,
+                format!("a row of K values of {size} bytes within the file of {flen} bytes"),
+                format!("shape ({shape})"),
+            ));
+        }
         let data_start = start + hlen;
         let need = rows
             .checked_mul(k)
