@@ -6,10 +6,12 @@
 #
 #   scripts/fuzz-smoke.sh                 # every target, 5 s each
 #   FUZZ_SECONDS=300 scripts/fuzz-smoke.sh cloud_ply capture_pcap   # longer runs of some targets
+#   FUZZ_SECONDS=600 FUZZ_RUNS=10000000 nice -n 19 scripts/fuzz-smoke.sh   # long runs (see
+#                                         # fuzz/regressions/README.md): 10M executions or 600 s
 #
 # Environment: FUZZ_SECONDS, FUZZ_TARGET_DIR (cargo target dir, default fuzz/target),
 # FUZZ_CORPUS (default fuzz/corpus), FUZZ_RSS_MB (default 2048), FUZZ_TIMEOUT_S (per input,
-# default 10).
+# default 10), FUZZ_RUNS (stop a target after that many executions too; default: time only).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -18,6 +20,10 @@ target_dir="${FUZZ_TARGET_DIR:-$root/fuzz/target}"
 corpus="${FUZZ_CORPUS:-$root/fuzz/corpus}"
 rss_mb="${FUZZ_RSS_MB:-2048}"
 timeout_s="${FUZZ_TIMEOUT_S:-10}"
+runs=()
+if [ -n "${FUZZ_RUNS:-}" ]; then
+    runs=(-runs="$FUZZ_RUNS")
+fi
 
 if ! rustup toolchain list | grep -q '^nightly'; then
     rustup toolchain install nightly --profile minimal
@@ -30,7 +36,9 @@ fi
 # the uninstrumented allocator keeps throughput up on small CI machines. Debug assertions (overflow
 # checks) stay on, as cargo-fuzz builds by default.
 echo "== fuzz: build"
+t_build=$SECONDS
 cargo +nightly fuzz build -s none --target-dir "$target_dir"
+t_build=$((SECONDS - t_build))
 bin_dir="$target_dir/x86_64-unknown-linux-gnu/release"
 
 echo "== fuzz: seeds"
@@ -42,17 +50,23 @@ if [ "${#targets[@]}" -eq 0 ]; then
     mapfile -t targets < <(cargo +nightly fuzz list | grep -v '^make_seeds$')
 fi
 
+# One final statistic of the current target's log (-print_final_stats).
+logstat() { awk -v k="stat::$1:" '$1 == k {print $2; exit}' "$log"; }
+
 failed=()
+t_runs=$SECONDS
 for t in "${targets[@]}"; do
     mkdir -p "$corpus/$t" "$root/fuzz/artifacts/$t"
     log="$target_dir/fuzz-$t.log"
     echo "== fuzz: $t (${seconds}s)"
-    if "$bin_dir/$t" "$corpus/$t" \
+    t0=$SECONDS
+    if "$bin_dir/$t" "$corpus/$t" "${runs[@]}" \
         -max_total_time="$seconds" -rss_limit_mb="$rss_mb" -timeout="$timeout_s" \
         -max_len=262144 -print_final_stats=1 \
         -artifact_prefix="$root/fuzz/artifacts/$t/" >"$log" 2>&1; then
-        grep -E '^stat::number_of_executed_units|^stat::peak_rss_mb' "$log" | tr '\n' ' '
-        echo
+        echo "   $(logstat number_of_executed_units) executions in $((SECONDS - t0)) s" \
+            "($(logstat average_exec_per_sec) exec/s), peak RSS $(logstat peak_rss_mb) MB," \
+            "corpus $(find "$corpus/$t" -type f | wc -l) entries"
     else
         echo "FAILED: $t (log: $log)"
         tail -40 "$log"
@@ -63,4 +77,4 @@ if [ "${#failed[@]}" -gt 0 ]; then
     echo "fuzz targets failed: ${failed[*]}" >&2
     exit 1
 fi
-echo "fuzz smoke: ${#targets[@]} targets ran ${seconds}s each without a crash"
+echo "fuzz smoke: ${#targets[@]} targets ran ${seconds}s each without a crash (build ${t_build} s, runs $((SECONDS - t_runs)) s)"

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test of fruitcloud on a fresh machine: installs the system packages and the Python
-# venv the tests need, builds the wheel with maturin, then runs lint, `cargo test --workspace`
-# and `pytest py/tests`. Exits non-zero when anything fails or when no test ran.
+# venv the tests need, builds the wheel with maturin, then runs lint, `cargo test --workspace`,
+# `pytest py/tests` and the fuzz smoke run (scripts/fuzz-smoke.sh: every cargo-fuzz target for
+# FUZZ_SECONDS, default 5, from its seeds). Exits non-zero when anything fails, when no test ran
+# or when a fuzz target crashes, hangs or runs out of memory.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -44,4 +46,12 @@ if [ "${cargo_passed:-0}" -eq 0 ] || [ "${py_passed:-0}" -eq 0 ]; then
     echo "no test ran (cargo: ${cargo_passed:-0}, pytest: ${py_passed:-0})" >&2
     exit 1
 fi
-echo "all tests passed: cargo ${cargo_passed}, pytest ${py_passed}"
+
+echo "== fuzz smoke"
+bash scripts/fuzz-smoke.sh 2>&1 | tee "$log_dir/fuzz-smoke.log"
+fuzz_summary=$(grep -E '^fuzz smoke: ' "$log_dir/fuzz-smoke.log" | tail -1)
+if [ -z "$fuzz_summary" ]; then
+    echo "the fuzz smoke run printed no summary" >&2
+    exit 1
+fi
+echo "all tests passed: cargo ${cargo_passed}, pytest ${py_passed}; ${fuzz_summary}"
