@@ -765,3 +765,27 @@ fn simulated_photo_set_camera_formats_metrics_and_train_sfm() {
         .unwrap();
     assert!(err_text(&o).contains("colour"));
 }
+
+/// `fruitcloud params` prints the `[train_sfm]` section (issue 7): the defaults of
+/// `project::fp_train::FpTrainConfig`, and the printed section deserialises back to them.
+#[test]
+fn params_prints_train_sfm_section() {
+    let o = bin()
+        .args(["params", "--section", "train_sfm"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", err_text(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let t: toml::Table = toml::from_str(&text).unwrap();
+    let sec = t["train_sfm"].as_table().expect("[train_sfm] table");
+    let d = project::fp_train::FpTrainConfig::default();
+    assert_eq!(sec["features"].as_str(), Some(d.features.as_str()));
+    assert_eq!(sec["c"].as_float(), Some(d.c));
+    assert_eq!(sec["min_share"].as_float(), Some(d.min_share));
+    let back: project::fp_train::FpTrainConfig = sec.clone().try_into().unwrap();
+    assert_eq!(back, d);
+    // Every section of the full listing, train_sfm among them.
+    let o = bin().arg("params").output().unwrap();
+    let all: toml::Table = toml::from_str(&String::from_utf8(o.stdout).unwrap()).unwrap();
+    assert!(all.contains_key("train_sfm") && all.contains_key("project"));
+}

@@ -136,6 +136,24 @@ fn unknown_pass_and_cameras_are_clear_errors() {
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("h3-e") && err.contains("h1-e"), "{err}");
+    // --masks-only is a mode of the photo stage: a usage error without --cameras.
+    let out = Command::new(env!("CARGO_BIN_EXE_fruitcloud"))
+        .args(["simulate", "--masks-only", "--out"])
+        .arg(d.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--cameras"), "{err}");
+    let help = Command::new(env!("CARGO_BIN_EXE_fruitcloud"))
+        .args(["simulate", "--help"])
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(
+        help.contains("--cameras --masks-only --resolution 5184x3456"),
+        "{help}"
+    );
 }
 
 const VD: &str = r#"
@@ -406,6 +424,89 @@ fn cameras_write_a_photo_set_that_pycolmap_and_our_readers_agree_on() {
         on as f64 > 0.99 * fruit_pts as f64,
         "{on} of {fruit_pts} on the surface"
     );
+}
+
+/// `--cameras --masks-only` (issue 7, the P7 speed input): the same masks, sidecars, truth masks,
+/// visibility and camera poses, byte for byte, as the full photo render of the same scene and
+/// seed (with false blobs, whose sites the masks-only render traces on demand), no photos/, and
+/// the SfM cloud with the same positions and labels but no colour. One thread against the
+/// default pool for the masks-only run.
+#[test]
+fn masks_only_writes_the_full_renders_masks_byte_for_byte() {
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let blobs = ["--false-blobs", "3"];
+    let sa = simulate_cameras(a.path(), &blobs);
+    let sb = simulate_cameras(
+        b.path(),
+        &[&blobs[..], &["--masks-only", "--threads", "1"]].concat(),
+    );
+    let (fa, fb) = (files(&sa), files(&sb));
+    let expected: Vec<&String> = fa.iter().filter(|f| !f.starts_with("photos/")).collect();
+    assert_eq!(fb.iter().collect::<Vec<_>>(), expected, "masks-only files");
+    assert!(fa.iter().any(|f| f.starts_with("photos/")));
+    let (pa, pb) = (&sa["photos"], &sb["photos"]);
+    assert_eq!(pb["masks_only"], true);
+    assert_eq!(pa["masks_only"], false);
+    for k in [
+        "photos",
+        "fruits_visible",
+        "detections_fruit",
+        "detections_merged",
+        "detections_false_blob",
+        "missed_views",
+        "sfm_points",
+        "sfm_fruit_points",
+    ] {
+        assert_eq!(pa[k], pb[k], "summary {k}");
+    }
+    assert!(pb["detections_false_blob"].as_u64().unwrap() >= 10);
+    let (ra, rb) = (
+        pa["primary_rays"].as_u64().unwrap(),
+        pb["primary_rays"].as_u64().unwrap(),
+    );
+    assert!(rb * 2 < ra, "masks-only traced {rb} of {ra} primary rays");
+    let (oa, ob) = (a.path().join("out"), b.path().join("out"));
+    let mut same = 0;
+    for f in &fb {
+        let (x, y) = (
+            std::fs::read(oa.join(f)).unwrap(),
+            std::fs::read(ob.join(f)).unwrap(),
+        );
+        // Colours: the SfM cloud and the sparse points of the camera files; scene.json holds
+        // the config (masks_only).
+        let coloured = f.starts_with("sfm/")
+            || f.ends_with("points3D.txt")
+            || f.ends_with("points3D.bin")
+            || f.ends_with("bundler.out")
+            || f == "scene.json";
+        if coloured {
+            continue;
+        }
+        assert!(
+            x == y,
+            "{f} differs between the full and the masks-only render"
+        );
+        same += 1;
+    }
+    assert!(
+        same >= 3 * pa["photos"].as_u64().unwrap() as usize,
+        "{same} files compared"
+    );
+    let ca = pointcloud::io::read(&oa.join("sfm/cloud.ply"), None).unwrap();
+    let cb = pointcloud::io::read(&ob.join("sfm/cloud.ply"), None).unwrap();
+    assert!(ca.rgb.is_some() && cb.rgb.is_none());
+    assert_eq!(ca.len(), cb.len());
+    assert!(ca.origin == cb.origin && ca.xyz == cb.xyz && ca.label == cb.label);
+    // The COLMAP sparse points: same ids and positions, no colour.
+    let pts = |o: &Path| {
+        let t = std::fs::read_to_string(o.join("cameras/colmap/points3D.txt")).unwrap();
+        t.lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| l.split(' ').take(4).collect::<Vec<_>>().join(" "))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(pts(&oa), pts(&ob));
 }
 
 /// One RGB-D capture of one tree, noise off so the range model is checked exactly.

@@ -8,6 +8,9 @@ association by IoU > 0.5 with unification, running mean scores; then drop < 10 p
 6-feature SVM.
 
 usage: numpy_project.py SCENE_DIR [N_PHOTOS]  → prints one JSON line
+SCENE_DIR is either a project_bench_scene directory (cloud.npy, sparse/, masks/) or a simulator
+photo set (`fruitcloud simulate --cameras [--masks-only]`: sfm/cloud.ply, cameras/colmap/,
+masks/). Photos without a mask PNG are skipped (as `fruitcloud project` counts them).
 """
 import json, os, sys, time
 import numpy as np
@@ -56,9 +59,16 @@ def project(X, R, t, cam):
 def main():
     scene = sys.argv[1]; limit = int(sys.argv[2]) if len(sys.argv) > 2 else None
     t0 = time.perf_counter()
-    X = np.load(os.path.join(scene, "cloud.npy"))
-    X = np.ascontiguousarray(X[:, :3], dtype=np.float64) if X.ndim == 2 else np.stack([X[c] for c in ("x", "y", "z")], 1).astype(np.float64)
-    imgs = read_colmap(os.path.join(scene, "sparse"))[:limit]
+    if os.path.exists(os.path.join(scene, "cloud.npy")):
+        X = np.load(os.path.join(scene, "cloud.npy"))
+        X = np.ascontiguousarray(X[:, :3], dtype=np.float64) if X.ndim == 2 else np.stack([X[c] for c in ("x", "y", "z")], 1).astype(np.float64)
+        sparse = os.path.join(scene, "sparse")
+    else:  # the simulator's layout
+        from plyfile import PlyData
+        v = PlyData.read(os.path.join(scene, "sfm", "cloud.ply"))["vertex"]
+        X = np.stack([np.asarray(v[c], dtype=np.float64) for c in ("x", "y", "z")], 1)
+        sparse = os.path.join(scene, "cameras", "colmap")
+    imgs = read_colmap(sparse)[:limit]
     N = len(X)
     cls = np.zeros(N, np.int64); score = np.zeros(N); ndet = np.zeros(N, np.int64)
     size = [0]; views = [0]; alive = [False]

@@ -410,7 +410,8 @@ impl Default for GnssConfig {
 
 /// The photo set, like Fuji-SfM (P3, P7): a Canon EOS 60D (APS-C, 22.3 × 14.9 mm, 5184 × 3456)
 /// with an 18 mm lens, hand-held 3 m from the row centre, a position every 0.22 m along each
-/// side, at each position a vertical sweep of pitches (582 photos for the 11-tree row).
+/// side, at each position a vertical sweep of pitches (636 photos for the default 11-tree row,
+/// seed 1: 53 positions per side × 6 pitches; Fuji-SfM has 582).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CameraConfig {
@@ -437,6 +438,11 @@ pub struct CameraConfig {
     pub run_in_m: f64,
     /// Sides photographed: any of `"E"`, `"W"`.
     pub sides: Vec<String>,
+    /// Masks only (`fruitcloud simulate --cameras --masks-only`): the same masks, sidecars, truth
+    /// masks, camera files and SfM cloud positions and labels as the full render, without
+    /// `photos/` (primary rays and labels only: no shading, no shadow rays, no colour in the SfM
+    /// cloud).
+    pub masks_only: bool,
 }
 
 impl Default for CameraConfig {
@@ -453,6 +459,7 @@ impl Default for CameraConfig {
             pitches_deg: vec![-20.0, -10.0, 0.0, 10.0, 20.0, 30.0],
             run_in_m: 0.0,
             sides: vec!["E".into(), "W".into()],
+            masks_only: false,
         }
     }
 }
@@ -588,6 +595,9 @@ pub struct SfmConfig {
     pub pixel_stride: u32,
     /// Also write `sfm/cloud.txt`, the Fuji-SfM text format (`x y z R G B` rows).
     pub write_txt: bool,
+    /// Keep at most this many points (0 = all): a uniform random subset of the cloud (seeded,
+    /// in the cloud's order), so the points kept are those of the whole cloud.
+    pub max_points: usize,
 }
 
 impl Default for SfmConfig {
@@ -598,6 +608,7 @@ impl Default for SfmConfig {
             noise_m: 0.002,
             pixel_stride: 0,
             write_txt: true,
+            max_points: 0,
         }
     }
 }

@@ -29,7 +29,8 @@
 //! truth/visibility.csv     fruit,tree, one column per LiDAR pass (returns), then one per photo
 //!                          stem (visible share of the fruit's unoccluded footprint, 0..1)
 //! --cameras:
-//! photos/STEM.png          8-bit RGB (STEM = E_0001_p3: side, position from 1, pitch from 1)
+//! photos/STEM.png          8-bit RGB (STEM = E_0001_p3: side, position from 1, pitch from 1;
+//!                          not written with --masks-only, `[simulate.cameras] masks_only`)
 //! masks/STEM.png           16-bit instance labels with segmenter errors (0 = background)
 //! masks/STEM.json          {"image", "detections": [{"id", "score", "kind": fruit|merged|
 //!                          false_blob, "fruits": [ids], "pixels"}], "missed": [fruit ids]}
@@ -38,7 +39,8 @@
 //! cameras/colmap/{cameras,images,points3D}.txt, cameras/colmap_bin/*.bin
 //! cameras/metashape.xml    chunk = local frame, chunk transform = translation to UTM
 //! cameras/bundler.out + cameras/bundler_list.txt
-//! sfm/cloud.ply            binary PLY: x y z (UTM, double), red green blue, label
+//! sfm/cloud.ply            binary PLY: x y z (UTM, double), red green blue (not with
+//!                          --masks-only), label
 //! sfm/cloud.txt            the same as Fuji-SfM text rows "x y z R G B"
 //! --rgbd: rgbd/...         see [`rgbd`]
 //! ```

@@ -21,7 +21,8 @@ use crate::config::CameraConfig;
 use crate::error::{Error, Result};
 use crate::output::Files;
 use crate::render::{
-    View, World, fruit_footprints, label_areas, pixel_directions, png_gray16, png_rgb8, render,
+    PixelCones, UNTRACED, View, World, fruit_footprints, label_areas, pixel_directions, png_gray16,
+    png_rgb8, render, render_labels,
 };
 use crate::rng::{Stream, stream};
 use crate::scene::Scene;
@@ -206,6 +207,11 @@ pub struct PhotoSummary {
     pub sfm_pixel_stride: usize,
     /// Render time [s] (all photos).
     pub render_s: f64,
+    /// Masks only (`[simulate.cameras] masks_only`): no photos, no colour in the SfM cloud.
+    pub masks_only: bool,
+    /// Primary rays the renders traced (every pixel of every photo, or in masks-only mode
+    /// those that may see a fruit; the rays traced later on demand not counted).
+    pub primary_rays: u64,
 }
 
 #[derive(Serialize)]
@@ -221,6 +227,11 @@ struct SidecarDet<'a> {
 /// segmenter errors and their sidecars, error-free masks, camera files (COLMAP text and binary,
 /// Metashape XML, Bundler), the SfM-like cloud. Returns the per-photo fruit visibility (for
 /// `truth/visibility.csv`), the photo stems and the counts.
+///
+/// With `cameras.masks_only` the photos are rendered as labels only
+/// ([`crate::render::render_labels`]): no `photos/`, and an SfM cloud without colour; the masks,
+/// sidecars, truth masks, visibility, camera poses and SfM positions and labels are the same
+/// bytes as the full render's.
 pub fn write_photo_set(
     scene: &Scene,
     files: &mut Files,
@@ -237,7 +248,12 @@ pub fn write_photo_set(
         cfg.cameras.height,
     ));
     let f_px = intr.params[0];
+    let masks_only = cfg.cameras.masks_only;
+    let cones = masks_only.then(|| PixelCones::new(&dirs, cfg.cameras.width, cfg.cameras.height));
     let mut sfm = SfmBuilder::new(&cfg.sfm, f_px, cfg.cameras.distance_from_row_m)?;
+    if masks_only {
+        sfm = sfm.without_colour();
+    }
     let mut views = Vec::new();
     let mut summary = PhotoSummary {
         photos: photos.len(),
@@ -245,6 +261,7 @@ pub fn write_photo_set(
         camera_model: intr.model.name().to_string(),
         camera_params: intr.params.clone(),
         sfm_pixel_stride: sfm.stride(),
+        masks_only,
         ..Default::default()
     };
     let n = photos.len() as u64;
@@ -259,7 +276,10 @@ pub fn write_photo_set(
         let outs: Vec<Result<PhotoOut>> = chunk
             .par_iter()
             .enumerate()
-            .map(|(k, ph)| process_photo(scene, &world, &dirs, &sfm, f_px, base + k, ph))
+            .map(|(k, ph)| {
+                let c = cones.as_ref();
+                process_photo(scene, &world, &dirs, c, &sfm, f_px, base + k, ph)
+            })
             .collect();
         for out in outs {
             let out = out?;
@@ -272,6 +292,7 @@ pub fn write_photo_set(
             summary.detections_merged += out.counts[1];
             summary.detections_false_blob += out.counts[2];
             summary.missed_views += out.counts[3];
+            summary.primary_rays += out.primary_rays;
             sfm.add_samples(out.sfm);
         }
         done += chunk.len() as u64;
@@ -331,13 +352,17 @@ struct PhotoOut {
     /// Fruit, merged and false-blob instances, missed views.
     counts: [usize; 4],
     sfm: PhotoSamples,
+    primary_rays: u64,
 }
 
-/// Renders photo `i` and prepares everything it writes (pure: photos run in parallel).
+/// Renders photo `i` and prepares everything it writes (pure: photos run in parallel); with
+/// `cones` (masks-only mode) as labels only.
+#[allow(clippy::too_many_arguments)]
 fn process_photo(
     scene: &Scene,
     world: &World,
     dirs: &Arc<Vec<[f32; 3]>>,
+    cones: Option<&PixelCones>,
     sfm: &SfmBuilder,
     f_px: f64,
     i: usize,
@@ -345,7 +370,11 @@ fn process_photo(
 ) -> Result<PhotoOut> {
     let cfg = &scene.config;
     let view = View::new(scene, ph.camera.clone(), dirs.clone())?;
-    let r = render(world, &view, Stream::Camera, i as u64);
+    let r = match cones {
+        Some(c) => render_labels(world, &view, c)?,
+        None => render(world, &view, Stream::Camera, i as u64),
+    };
+    let primary_rays = r.object.iter().filter(|&&o| o != UNTRACED).count() as u64;
     let foot = fruit_footprints(world, &view);
     let vis = label_areas(&r.fruit);
     let fm: BTreeMap<u32, u32> = foot.iter().copied().collect();
@@ -360,9 +389,11 @@ fn process_photo(
         .collect();
     let (w, h) = (r.width, r.height);
     let mut files = Vec::with_capacity(4);
-    let rel = format!("photos/{}.png", ph.stem);
-    let png = png_rgb8(&r.rgb, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
-    files.push((rel, png));
+    if !r.labels_only() {
+        let rel = format!("photos/{}.png", ph.stem);
+        let png = png_rgb8(&r.rgb, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
+        files.push((rel, png));
+    }
     let rel = format!("truth/masks/{}.png", ph.stem);
     let png = png_gray16(&r.fruit, w, h).map_err(|e| Error::Image(rel.clone(), e))?;
     files.push((rel, png));
@@ -404,6 +435,7 @@ fn process_photo(
         files,
         counts,
         sfm: samples,
+        primary_rays,
     })
 }
 

@@ -22,11 +22,24 @@
 //! stream per (view, row), so renders are identical whatever the thread count.
 //!
 //! The ground is the plane z = 0 (grass), everything else is sky (a horizon → zenith gradient).
+//!
+//! ## Labels only ([`render_labels`], `fruitcloud simulate --cameras --masks-only`)
+//! The masks need only the nearest surface per pixel, and only where it may be a fruit: a pixel
+//! whose ray meets no fruit primitive (`hit_t` within `(1e-6, MAX_RANGE_M)`, the test the
+//! hierarchy's leaves use) cannot see one, whatever lies in front. So the labels-only render
+//! culls per 32 × 32 pixel block ([`PixelCones`]: the block's rays lie within `β` of its axis
+//! `a`; a primitive's bounding sphere `(c, r)` seen from the camera centre `o` subtends
+//! `α = asin(r / |c − o|)`, and a ray of the block can meet it only when
+//! `∠(a, c − o) ≤ α + β`), tests the candidate primitives per pixel, and traces the primary ray
+//! (same order, same hints as [`render`]) only where one is met. Every other pixel keeps
+//! [`UNTRACED`]; [`Render::surface`] traces it on demand (the segmenter's false-blob sites, the
+//! SfM samples). No shading, no shadow rays, no sensor noise. The fruit labels equal
+//! [`render`]'s exactly (both take the nearest hit, up to exact ties in `t`).
 
 use crate::bvh::Bvh;
 use crate::config::RenderConfig;
 use crate::error::{Error, Result};
-use crate::geometry::{Ray, intersect_ground};
+use crate::geometry::{Ray, Shape, intersect_ground};
 use crate::rng::{Stream, normal, stream};
 use crate::scene::{Material, Scene};
 use crate::vec3::V3;
@@ -42,6 +55,13 @@ pub const GROUND: u32 = u32::MAX - 1;
 pub const NONE: u32 = u32::MAX;
 /// Farthest surface a camera ray may hit [m].
 pub const MAX_RANGE_M: f64 = 80.0;
+/// Object index of a pixel a labels-only render did not trace ([`render_labels`]; resolve it
+/// with [`Render::surface`]).
+pub const UNTRACED: u32 = u32::MAX - 2;
+/// Edge of the pixel blocks of [`PixelCones`] [pixels].
+pub const CONE_BLOCK_PX: u32 = 32;
+/// Angular safety margin of the block culling [rad] (a tenth of a full-size pixel).
+const CONE_MARGIN_RAD: f64 = 2e-5;
 
 /// How one object looks.
 #[derive(Debug, Clone, Copy)]
@@ -61,6 +81,8 @@ pub struct World<'a> {
     looks: Vec<Look>,
     sun: V3,
     cfg: RenderConfig,
+    /// Primitives whose object is a fruit: (index, bounding-sphere centre, radius), local frame.
+    fruit_prims: Vec<(u32, V3, f64)>,
 }
 
 /// The nearest surface on a ray.
@@ -132,12 +154,30 @@ impl<'a> World<'a> {
             .collect();
         let [az, el] = cfg.sun_az_el_deg.map(f64::to_radians);
         let sun = V3::new(az.sin() * el.cos(), az.cos() * el.cos(), el.sin()).normalize();
+        let bvh = Bvh::build(scene.prims_for(None));
+        let fruit_prims = bvh
+            .prims()
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| scene.objects[p.object as usize].label >= 1)
+            .map(|(i, p)| {
+                let (c, r) = match p.shape {
+                    Shape::Sphere { c, r } => (c, r),
+                    ref other => {
+                        let (lo, hi) = other.bounds();
+                        ((lo + hi) * 0.5, (hi - lo).norm() * 0.5)
+                    }
+                };
+                (i as u32, c, r)
+            })
+            .collect();
         World {
             scene,
-            bvh: Bvh::build(scene.prims_for(None)),
+            bvh,
             looks,
             sun,
             cfg,
+            fruit_prims,
         }
     }
 
@@ -442,6 +482,212 @@ pub fn render(world: &World, view: &View, purpose: Stream, view_key: u64) -> Ren
         t,
         fruit,
     }
+}
+
+impl Render {
+    /// The nearest surface of pixel `k` (row-major) as `(object index, range [m])`: the stored
+    /// one, or, for an [`UNTRACED`] pixel of a labels-only render, its primary ray traced now
+    /// ([`NONE`] and infinity for the sky or a pixel without a ray).
+    pub fn surface(&self, world: &World, view: &View, k: usize) -> (u32, f32) {
+        let o = self.object[k];
+        if o != UNTRACED {
+            return (o, self.t[k]);
+        }
+        let w = self.width as usize;
+        let Some(ray) = view.ray((k % w) as u32, (k / w) as u32) else {
+            return (NONE, f32::INFINITY);
+        };
+        match world.trace(&ray) {
+            Some(hit) => (hit.object, hit.t as f32),
+            None => (NONE, f32::INFINITY),
+        }
+    }
+
+    /// True for a labels-only render (no colour).
+    pub fn labels_only(&self) -> bool {
+        self.rgb.is_empty()
+    }
+}
+
+/// The direction cones of an image's 32 × 32 pixel blocks ([`CONE_BLOCK_PX`]), camera frame:
+/// per block the unit axis `a` (the normalised mean of its pixel directions) and the half-angle
+/// `β` holding every pixel direction of the block. Computed once per intrinsics and size.
+#[derive(Debug, Clone)]
+pub struct PixelCones {
+    width: u32,
+    height: u32,
+    cols: u32,
+    /// Per block: axis (camera frame), `cos β`, `sin β`; a NaN axis when no pixel has a ray.
+    axis: Vec<[f64; 3]>,
+    cos_b: Vec<f64>,
+    sin_b: Vec<f64>,
+}
+
+impl PixelCones {
+    /// The cones of `dirs` ([`pixel_directions`] of a `width × height` image).
+    pub fn new(dirs: &[[f32; 3]], width: u32, height: u32) -> PixelCones {
+        let b = CONE_BLOCK_PX;
+        let (cols, rows) = (width.div_ceil(b), height.div_ceil(b));
+        let cones: Vec<([f64; 3], f64)> = (0..cols * rows)
+            .into_par_iter()
+            .map(|k| {
+                let (bc, br) = (k % cols, k / cols);
+                let pixels = || {
+                    (br * b..((br + 1) * b).min(height)).flat_map(move |r| {
+                        (bc * b..((bc + 1) * b).min(width))
+                            .map(move |c| dirs[r as usize * width as usize + c as usize])
+                    })
+                };
+                let mut sum = V3::default();
+                for d in pixels().filter(|d| !d[0].is_nan()) {
+                    sum = sum + V3::new(f64::from(d[0]), f64::from(d[1]), f64::from(d[2]));
+                }
+                if sum.norm() == 0.0 {
+                    return ([f64::NAN; 3], 0.0);
+                }
+                let a = sum.normalize();
+                let half = pixels()
+                    .filter(|d| !d[0].is_nan())
+                    .map(|d| {
+                        let v = V3::new(f64::from(d[0]), f64::from(d[1]), f64::from(d[2]));
+                        (a.dot(v) / v.norm()).clamp(-1.0, 1.0).acos()
+                    })
+                    .fold(0.0, f64::max);
+                (a.to_array(), half + CONE_MARGIN_RAD)
+            })
+            .collect();
+        PixelCones {
+            width,
+            height,
+            cols,
+            axis: cones.iter().map(|c| c.0).collect(),
+            cos_b: cones.iter().map(|c| c.1.cos()).collect(),
+            sin_b: cones.iter().map(|c| c.1.sin()).collect(),
+        }
+    }
+
+    /// The fruit primitives each block may see in `view`, as (block, primitive) pairs sorted by
+    /// block, then primitive.
+    fn candidates(&self, world: &World, view: &View) -> Vec<(u32, u32)> {
+        let m = &view.world_from_cam;
+        let mut out: Vec<(u32, u32)> = world
+            .fruit_prims
+            .par_iter()
+            .flat_map_iter(|&(p, c, r)| {
+                // Centre in the camera frame: d_cam = (world_from_cam)ᵀ · (c − o).
+                let v = c - view.origin;
+                let cc = [0, 1, 2].map(|j| m[0][j] * v.x + m[1][j] * v.y + m[2][j] * v.z);
+                let dist = (cc[0] * cc[0] + cc[1] * cc[1] + cc[2] * cc[2]).sqrt();
+                let inside = dist <= r * (1.0 + 1e-9) + 1e-9;
+                let u = cc.map(|x| x / dist.max(f64::MIN_POSITIVE));
+                let sin_a = if inside { 1.0 } else { r / dist };
+                let cos_a = (1.0 - sin_a * sin_a).max(0.0).sqrt();
+                // Every pixel ray points forward (z > 0): a primitive wholly behind the camera
+                // plane is never met.
+                let blocks = if cc[2] < -r { 0 } else { self.axis.len() };
+                (0..blocks).filter_map(move |k| {
+                    let a = self.axis[k];
+                    if a[0].is_nan() {
+                        return None;
+                    }
+                    if inside {
+                        return Some((k as u32, p));
+                    }
+                    // ∠(a, u) ≤ α + β  ⇔  a·u ≥ cos(α + β) (α + β < π), always when ≥ π.
+                    let (cb, sb) = (self.cos_b[k], self.sin_b[k]);
+                    let cos_ab = cos_a * cb - sin_a * sb;
+                    let sin_ab = sin_a * cb + cos_a * sb;
+                    let wide = sin_ab < 0.0; // α + β > π
+                    let dot = a[0] * u[0] + a[1] * u[1] + a[2] * u[2];
+                    (wide || dot >= cos_ab - 1e-12).then_some((k as u32, p))
+                })
+            })
+            .collect();
+        out.sort_unstable();
+        out
+    }
+}
+
+/// The error-free instance labels of `view` without colour ([`render`] less shading, shadows
+/// and noise; see the module docs): `rgb` is empty, `object` is [`UNTRACED`] (and `t` NaN)
+/// where no fruit primitive can be seen, `fruit` is complete and equals [`render`]'s.
+/// `cones` are the [`PixelCones`] of the view's intrinsics and size.
+pub fn render_labels(world: &World, view: &View, cones: &PixelCones) -> Result<Render> {
+    let (w, h) = (view.width(), view.height());
+    if (cones.width, cones.height) != (w, h) {
+        return Err(Error::Config(format!(
+            "camera {}: pixel cones of {}×{} for a {w}×{h} image",
+            view.camera.image_name, cones.width, cones.height
+        )));
+    }
+    let n = w as usize * h as usize;
+    let mut object = vec![UNTRACED; n];
+    let mut t = vec![f32::NAN; n];
+    let mut fruit = vec![0u16; n];
+    let pairs = cones.candidates(world, view);
+    // Candidate primitives per block (CSR).
+    let blocks = cones.axis.len();
+    let mut start = vec![0usize; blocks + 1];
+    for &(k, _) in &pairs {
+        start[k as usize + 1] += 1;
+    }
+    for k in 0..blocks {
+        start[k + 1] += start[k];
+    }
+    let prims = world.bvh.prims();
+    let b = CONE_BLOCK_PX as usize;
+    object
+        .par_chunks_mut(w as usize)
+        .zip(t.par_chunks_mut(w as usize))
+        .zip(fruit.par_chunks_mut(w as usize))
+        .enumerate()
+        .for_each(|(row, ((obj, tt), fr))| {
+            let block_row = row / b * cones.cols as usize;
+            let mut hint = None;
+            for col in 0..w as usize {
+                let k = block_row + col / b;
+                let cand = &pairs[start[k]..start[k + 1]];
+                if cand.is_empty() {
+                    continue;
+                }
+                let Some(ray) = view.ray(col as u32, row as u32) else {
+                    obj[col] = NONE;
+                    tt[col] = f32::INFINITY;
+                    continue;
+                };
+                let may_see_fruit = cand.iter().any(|&(_, p)| {
+                    prims[p as usize]
+                        .shape
+                        .hit_t(&ray, 1e-6, MAX_RANGE_M)
+                        .is_some()
+                });
+                if !may_see_fruit {
+                    continue;
+                }
+                match world.trace_hint(&ray, &mut hint) {
+                    Some(hit) => {
+                        obj[col] = hit.object;
+                        tt[col] = hit.t as f32;
+                        let l = world.label(hit.object);
+                        if l >= 1 {
+                            fr[col] = l.min(i32::from(u16::MAX)) as u16;
+                        }
+                    }
+                    None => {
+                        obj[col] = NONE;
+                        tt[col] = f32::INFINITY;
+                    }
+                }
+            }
+        });
+    Ok(Render {
+        width: w,
+        height: h,
+        rgb: Vec::new(),
+        object,
+        t,
+        fruit,
+    })
 }
 
 /// Every fruit's unoccluded footprint in `view`: the pixels whose ray meets its sphere whatever

@@ -192,19 +192,21 @@ pub fn segment<R: Rng + ?Sized>(
         let mut at = None;
         for _ in 0..200 {
             let k = rng.random_range(0..w * h);
-            if lab[k] == 0
-                && render.object[k] != NONE
-                && world.material(render.object[k]) == Some(Material::Leaf)
-            {
-                at = Some(k);
+            if lab[k] != 0 {
+                continue;
+            }
+            // Traced here when a labels-only render skipped the pixel.
+            let (object, t) = render.surface(world, view, k);
+            if object != NONE && world.material(object) == Some(Material::Leaf) {
+                at = Some((k, t));
                 break;
             }
         }
-        let Some(k) = at else {
+        let Some((k, t)) = at else {
             continue;
         };
         let (r0, c0) = (k / w, k % w);
-        let z = view.depth_of(c0 as u32, r0 as u32, f64::from(render.t[k]));
+        let z = view.depth_of(c0 as u32, r0 as u32, f64::from(t));
         let [a, bb] = cfg.false_blob_radius;
         let rad =
             f_px * BLOB_APPLE_RADIUS_M / z.max(0.1) * (a + (bb - a).max(0.0) * rng.random::<f64>());

@@ -9,6 +9,10 @@
 //! first sample (fruit id, `LEAF`, `WOOD`, `OTHER` for the ground). Points are ordered by voxel
 //! key, so the cloud is identical whatever the thread count.
 //!
+//! Samples of labels-only renders (masks-only photo sets) carry no colour: the same voxels,
+//! positions and labels, a cloud without the colour column. `max_points` keeps a seeded uniform
+//! subset of the finished cloud (e.g. the 1M-point cloud of the P7 speed benchmark).
+//!
 //! With the automatic stride (`pixel_stride = 0`), a photo samples about once per `spacing_m` at
 //! the row centre: `stride = max(1, ⌊spacing · f_px / distance⌋)`.
 
@@ -82,6 +86,7 @@ pub struct SfmBuilder {
     /// Sorted runs, oldest (longest) first; each covers a contiguous range of photos.
     runs: Vec<Vec<Voxel>>,
     photos: u32,
+    coloured: bool,
 }
 
 const KEY_BITS: u32 = 21;
@@ -143,7 +148,14 @@ impl SfmBuilder {
             stride,
             runs: Vec::new(),
             photos: 0,
+            coloured: true,
         })
+    }
+
+    /// A builder whose cloud has no colour column (samples of labels-only renders).
+    pub fn without_colour(mut self) -> SfmBuilder {
+        self.coloured = false;
+        self
     }
 
     /// The pixel stride in use.
@@ -158,21 +170,25 @@ impl SfmBuilder {
         let s = self.cfg.spacing_m;
         let mut keyed: Vec<(u64, u32)> = Vec::new();
         let mut pos: Vec<[f32; 3]> = Vec::new();
+        let mut objects: Vec<u32> = Vec::new();
         for row in (self.stride / 2..h).step_by(self.stride) {
             for col in (self.stride / 2..w).step_by(self.stride) {
                 let i = row * w + col;
-                if render.object[i] == NONE {
+                // Traced here when a labels-only render skipped the pixel.
+                let (object, t) = render.surface(world, view, i);
+                if object == NONE {
                     continue;
                 }
                 let Some(ray) = view.ray(col as u32, row as u32) else {
                     continue;
                 };
-                let p = ray.o + ray.d * f64::from(render.t[i]);
+                let p = ray.o + ray.d * f64::from(t);
                 let Some(k) = key(p.to_array(), s) else {
                     continue;
                 };
                 keyed.push((k, i as u32));
                 pos.push([p.x as f32, p.y as f32, p.z as f32]);
+                objects.push(object);
             }
         }
         // Pixel order within a voxel: the pixel index breaks ties; `pos` follows the same
@@ -186,11 +202,11 @@ impl SfmBuilder {
         let mut run: Vec<Voxel> = Vec::new();
         for &(k, i, n) in &order {
             let i = i as usize;
-            let rgb = [
-                u32::from(render.rgb[3 * i]),
-                u32::from(render.rgb[3 * i + 1]),
-                u32::from(render.rgb[3 * i + 2]),
-            ];
+            // A labels-only render has no colour: the samples count, their colour is 0.
+            let rgb = match render.rgb.get(3 * i..3 * i + 3) {
+                Some(c) => [u32::from(c[0]), u32::from(c[1]), u32::from(c[2])],
+                None => [0; 3],
+            };
             match run.last_mut() {
                 Some(v) if v.key() == k => {
                     for (a, b) in v.rgb.iter_mut().zip(rgb) {
@@ -201,7 +217,7 @@ impl SfmBuilder {
                 _ => run.push(Voxel {
                     key: [(k >> 32) as u32, k as u32],
                     pos: pos[n as usize],
-                    label: world.label(render.object[i]),
+                    label: world.label(objects[n as usize]),
                     rgb,
                     samples: 1,
                     views: 1,
@@ -239,7 +255,9 @@ impl SfmBuilder {
         self.runs.iter().map(Vec::len).sum()
     }
 
-    /// The cloud (UTM frame, origin at the scene's UTM origin): x y z, rgb, label.
+    /// The cloud (UTM frame, origin at the scene's UTM origin): x y z, rgb (unless
+    /// [`SfmBuilder::without_colour`]), label; at most `max_points` of them when that is set
+    /// (a seeded uniform subset, order kept: the same points as in the whole cloud).
     pub fn finish(self, seed: u64, utm_origin: [f64; 3], utm_zone: u8) -> PointCloud {
         let mut rng = stream(seed, Stream::Sfm, 0, 0);
         let sd = self.cfg.noise_m;
@@ -260,6 +278,15 @@ impl SfmBuilder {
             );
             label.push(v.label);
         });
+        let max = self.cfg.max_points;
+        if max > 0 && xyz.len() > max {
+            let mut rng = stream(seed, Stream::Sfm, 1, 0);
+            let mut keep = rand::seq::index::sample(&mut rng, xyz.len(), max).into_vec();
+            keep.sort_unstable();
+            xyz = keep.iter().map(|&i| xyz[i]).collect();
+            rgb = keep.iter().map(|&i| rgb[i]).collect();
+            label = keep.iter().map(|&i| label[i]).collect();
+        }
         PointCloud {
             origin: utm_origin,
             xyz,
@@ -267,7 +294,7 @@ impl SfmBuilder {
                 zone: utm_zone,
                 north: true,
             },
-            rgb: Some(rgb),
+            rgb: self.coloured.then_some(rgb),
             label: Some(label),
             ..Default::default()
         }

@@ -336,3 +336,49 @@ fn rgbd_range_and_intensity_match_hand_computed_values() {
     );
     assert_eq!(sim::rgbd::ir_intensity(&cfg.rgbd, 50.0, 0.5, 2.0), 1875.0);
 }
+
+/// The labels-only render of the masks-only photo stage: its fruit labels equal the full
+/// render's at every pixel of every photo, it traces fewer primary rays, and every pixel's
+/// surface (stored or traced on demand) is the full render's nearest surface.
+#[test]
+fn labels_only_render_equals_the_full_render() {
+    let cfg = small_cfg();
+    let scene = Scene::generate(&cfg);
+    let world = World::new(&scene);
+    let photos = sim::photos::photo_set(&scene).unwrap();
+    let intr = sim::photos::intrinsics(&cfg.cameras).unwrap();
+    let dirs = Arc::new(pixel_directions(&intr, 240, 160));
+    let cones = sim::render::PixelCones::new(&dirs, 240, 160);
+    let (mut traced, mut total, mut fruit_px) = (0usize, 0usize, 0usize);
+    for (i, ph) in photos.iter().enumerate() {
+        let view = View::new(&scene, ph.camera.clone(), dirs.clone()).unwrap();
+        let full = render(&world, &view, Stream::Camera, i as u64);
+        let lab = sim::render::render_labels(&world, &view, &cones).unwrap();
+        assert!(lab.labels_only() && lab.rgb.is_empty());
+        assert!(lab.fruit == full.fruit, "{}: fruit labels differ", ph.stem);
+        fruit_px += full.fruit.iter().filter(|&&f| f > 0).count();
+        for k in 0..full.object.len() {
+            let (o, t) = lab.surface(&world, &view, k);
+            assert_eq!(o, full.object[k], "{} pixel {k}: object", ph.stem);
+            assert!(
+                t == full.t[k] || (t.is_infinite() && full.t[k].is_infinite()),
+                "{} pixel {k}: range {t} vs {}",
+                ph.stem,
+                full.t[k]
+            );
+            if lab.object[k] != sim::render::UNTRACED {
+                traced += 1;
+            }
+        }
+        total += full.object.len();
+    }
+    assert!(fruit_px > 1000, "{fruit_px} fruit pixels");
+    assert!(
+        traced < total / 2,
+        "labels only traced {traced} of {total} primary rays"
+    );
+    // A cone set of another size is refused.
+    let view = View::new(&scene, photos[0].camera.clone(), dirs.clone()).unwrap();
+    let other = sim::render::PixelCones::new(&dirs[..120 * 80], 120, 80);
+    assert!(sim::render::render_labels(&world, &view, &other).is_err());
+}

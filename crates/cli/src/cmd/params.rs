@@ -60,6 +60,11 @@ pub fn run(args: Args) -> Result<()> {
         "rgbd_locate",
         &project::rgbd::LocateConfig::default(),
     )?;
+    section(
+        &mut t,
+        "train_sfm",
+        &project::fp_train::FpTrainConfig::default(),
+    )?;
     // Each stage adds its section here as its library Config lands.
     if let Some(name) = &args.section {
         let v = t.get(name).ok_or_else(|| {

@@ -21,6 +21,8 @@ Examples:
   fruitcloud simulate --config sim.toml --out sim/ --json # [simulate] section: every parameter
   fruitcloud simulate --trees 2 --cameras --out photos/   # photo set only (no LiDAR pass)
   fruitcloud simulate --trees 2 --cameras --resolution 5184x3456 --passes h1-e,h1-w --out sim/
+  fruitcloud simulate --cameras --masks-only --resolution 5184x3456 --out p7/
+                                      # 582 full-size masks (11 trees), no photos/: P7 speed input
   fruitcloud simulate --trees 1 --rgbd --out kinect/      # Kinect v2-like captures
 
 Writes lidar/<pass>.pcap and .mcap (VLP-16 packets, PPS-locked clock, $GPRMC position packets),
@@ -30,6 +32,9 @@ truth/visibility.csv and scene.json. With --cameras: photos/STEM.png, masks/STEM
 instances with segmenter errors) + masks/STEM.json (scores), truth/masks/STEM.png (error-free
 fruit ids), cameras/colmap/*.txt, cameras/colmap_bin/*.bin, cameras/metashape.xml,
 cameras/bundler.out + bundler_list.txt, sfm/cloud.ply (+ cloud.txt), truth/visibility_photos.csv.
+With --masks-only: the same masks, sidecars, truth masks, camera files and SfM positions and
+labels (the same bytes as the full render) without photos/ and without colour in the SfM cloud:
+primary rays and labels only, where a fruit may be seen.
 With --rgbd: rgbd/color, depth (16-bit mm), ir, cloud, boxes, cameras (see the sim crate docs).
 World frame: UTM zone 31N. Without --passes, LiDAR passes h1-e,h1-w are simulated unless
 --cameras or --rgbd is given.")]
@@ -47,6 +52,10 @@ pub struct Args {
     /// Also render a Fuji-SfM-like photo set: photos, masks, camera files, SfM-like cloud.
     #[arg(long)]
     cameras: bool,
+    /// With --cameras: render labels only — masks, sidecars, truth masks, camera files and the
+    /// SfM cloud (no colour), no photos/ (no shading or shadow rays).
+    #[arg(long, requires = "cameras")]
+    masks_only: bool,
     /// Also simulate a Kinect v2-like RGB-D sensor.
     #[arg(long)]
     rgbd: bool,
@@ -84,6 +93,9 @@ pub fn run(args: Args) -> Result<()> {
         let (w, h) = parse_resolution(r)?;
         cfg.cameras.width = w;
         cfg.cameras.height = h;
+    }
+    if args.masks_only {
+        cfg.cameras.masks_only = true;
     }
     if let Some(p) = args.miss_rate {
         cfg.segmenter.miss_rate = p;
@@ -128,9 +140,14 @@ pub fn run(args: Args) -> Result<()> {
     let secs = t0.elapsed().as_secs_f64();
     if let Some(p) = &summary.photos {
         crate::say!(
-            "photos: {} at {}x{} ({} {:?}), fruit visible in ≥ 2 photos: {}, masks: {} fruit + {} \
+            "{}: {} at {}x{} ({} {:?}), fruit visible in ≥ 2 photos: {}, masks: {} fruit + {} \
              merged + {} false blobs, {} missed views; SfM cloud {} points ({} on fruit); \
              {:.1} s",
+            if p.masks_only {
+                "masks (no photos)"
+            } else {
+                "photos"
+            },
             p.photos,
             p.resolution[0],
             p.resolution[1],
