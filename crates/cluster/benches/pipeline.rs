@@ -221,26 +221,8 @@ fn main() {
 
     // 3. K-means on 500 points.
     if part("kmeans") {
-        // A real splitting case: two touching apples (r 4 cm, centres 7.5 cm apart), 250 points
-        // each on the caps facing the scanner, 3 mm noise, in UTM-like coordinates.
-        let mut state = 12345u64;
-        let mut u = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((state >> 11) as f64) / (1u64 << 53) as f64
-        };
-        let mut pair: Vec<[f64; 3]> = Vec::with_capacity(500);
-        for a in 0..2 {
-            let c = [300_500.0 + 0.075 * a as f64, 4_611_000.0, 251.5];
-            for _ in 0..250 {
-                let cz = 1.0 - u() * 0.6;
-                let sn = (1.0 - cz * cz).sqrt();
-                let ph = u() * std::f64::consts::TAU;
-                let d = [sn * ph.cos(), -cz, sn * ph.sin()];
-                pair.push([0, 1, 2].map(|k| c[k] + 0.04 * d[k] + 0.003 * (u() - 0.5)));
-            }
-        }
+        // A real splitting case: two touching apples (scene::apple_pair).
+        let pair = scene::apple_pair();
         let scatter: Vec<[f64; 3]> = s2.cloud.xyz[..500]
             .iter()
             .map(|p| p.map(f64::from))

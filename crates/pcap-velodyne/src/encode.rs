@@ -686,3 +686,161 @@ impl<W: Write + Seek> McapWriter<W> {
         Ok(inner)
     }
 }
+
+/// What [`write_synthetic_capture`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SyntheticCapture {
+    /// Data packets.
+    pub data_packets: u64,
+    /// Bytes of the pcap file.
+    pub bytes: u64,
+    /// Seconds of scan.
+    pub seconds: f64,
+}
+
+/// Range [m] along `d` from `o` to the synthetic room of [`write_synthetic_capture`], or 0 when
+/// the ray escapes it.
+fn room_range(o: [f64; 3], d: [f64; 3]) -> f64 {
+    let (hx, hy, floor, ceil) = (20.0, 30.0, -1.8, 2.2);
+    let mut t = f64::INFINITY;
+    for (k, lo, hi) in [(0, -hx, hx), (1, -hy, hy)] {
+        if d[k] != 0.0 {
+            let w = if d[k] > 0.0 { hi } else { lo };
+            t = t.min((w - o[k]) / d[k]);
+        }
+    }
+    if d[2] < 0.0 {
+        t = t.min((floor - o[2]) / d[2]);
+    }
+    let z = o[2] + t * d[2];
+    if z > ceil || !(t > 0.3 && t < 120.0) {
+        0.0
+    } else {
+        t
+    }
+}
+
+/// Writes a synthetic capture of at least `target_bytes` bytes (the generator shared by the
+/// decode benchmarks — `examples/gen_capture.rs`, `benches/micro.rs` — and tests).
+///
+/// The sensor spins at 10 Hz inside a 40 m × 60 m box (walls 4 m high, ground 1.8 m below the
+/// sensor); every laser ray is intersected with it, beams that leave the box return nothing.
+/// Reflectivity follows the surface (ground 12 %, walls by height, a retro-reflective band);
+/// in dual mode the strongest return is a nearer leaf on one laser in four. Packets follow the
+/// model's timing, position packets ($GPRMC, PPS locked) arrive every 5 data packets, the clock
+/// starts 50 minutes past the hour so that a long capture crosses an hour rollover.
+/// Deterministic: the same arguments give the same bytes.
+pub fn write_synthetic_capture<W: Write>(
+    w: W,
+    model: Model,
+    mode: ReturnMode,
+    target_bytes: u64,
+) -> std::io::Result<(W, SyntheticCapture)> {
+    let calib = crate::Calibration::for_model(model);
+    let mut w = PcapWriter::new(w)?;
+    let dt_us = model.packet_interval_us(mode);
+    let block_us = model.block_duration_us();
+    let deg_per_us = 360.0 * 10.0 / 1e6; // 10 Hz
+    let hour0_unix = 1_533_110_400.0 + 8.0 * 3600.0; // 2018-08-01 08:00 UTC
+    let t_start_us = 50.0 * 60e6;
+    let (mut written, mut k) = (24u64, 0u64);
+    while written < target_bytes {
+        let t_us = t_start_us + k as f64 * dt_us;
+        let mut blocks = [BlockData::default(); 12];
+        let slots = if mode == ReturnMode::Dual { 6 } else { 12 };
+        for s in 0..slots {
+            let ts = t_us + s as f64 * block_us;
+            let az = (ts * deg_per_us).rem_euclid(360.0);
+            let az_c = ((az * 100.0).round() as u32 % 36000) as u16;
+            let mut blk = BlockData {
+                azimuth_centideg: az_c,
+                ..Default::default()
+            };
+            let mut second = blk;
+            for c in 0..32 {
+                let laser = model.laser_of_channel(c);
+                let a = az + model.channel_offset_us(c) * deg_per_us;
+                let (o, d) = calib.ray(laser, a, true);
+                let r = room_range(o, d);
+                let z = o[2] + r * d[2];
+                let refl = if r == 0.0 {
+                    0
+                } else if d[2] < 0.0 && z < -1.79 {
+                    12
+                } else if (1.0..1.2).contains(&z) {
+                    200
+                } else {
+                    (30.0 + 20.0 * z) as u8
+                };
+                blk.channels[c] = ChannelReturn {
+                    distance_m: r as f32,
+                    reflectivity: refl,
+                };
+                second.channels[c] = if laser % 4 == 1 && r > 2.0 {
+                    ChannelReturn {
+                        distance_m: (r * 0.6) as f32,
+                        reflectivity: refl / 2 + 40,
+                    }
+                } else {
+                    blk.channels[c]
+                };
+            }
+            if mode == ReturnMode::Dual {
+                blocks[2 * s] = blk;
+                blocks[2 * s + 1] = second;
+            } else {
+                blocks[s] = blk;
+            }
+        }
+        let stamp = (t_us.round() as u64 % 3_600_000_000) as u32;
+        let pkt = encode_data_packet(&blocks, stamp, mode, model);
+        let capture = hour0_unix + t_us * 1e-6 + 0.0015;
+        w.write_udp(capture, 2368, &pkt)?;
+        written += 16 + 42 + pkt.len() as u64;
+        if k % 5 == 0 {
+            let unix = hour0_unix + t_us * 1e-6;
+            let nmea = nmea_gprmc(unix, 41.6669, 0.4575);
+            let pos = encode_position_packet(stamp, PpsStatus::Locked, &nmea);
+            w.write_udp(capture, 8308, &pos)?;
+            written += 16 + 42 + pos.len() as u64;
+        }
+        k += 1;
+    }
+    let w = w.finish()?;
+    Ok((
+        w,
+        SyntheticCapture {
+            data_packets: k,
+            bytes: written,
+            seconds: k as f64 * dt_us * 1e-6,
+        },
+    ))
+}
+
+#[cfg(test)]
+mod synthetic_tests {
+    use super::*;
+
+    #[test]
+    fn synthetic_capture_is_deterministic_and_decodes() {
+        let (a, s) =
+            write_synthetic_capture(Vec::new(), Model::Vlp16, ReturnMode::Strongest, 200_000)
+                .unwrap();
+        let (b, _) =
+            write_synthetic_capture(Vec::new(), Model::Vlp16, ReturnMode::Strongest, 200_000)
+                .unwrap();
+        assert_eq!(a, b);
+        assert_eq!(a.len() as u64, s.bytes);
+        assert!(s.bytes >= 200_000 && s.data_packets > 100, "{s:?}");
+        let d = crate::decode_reader(
+            &a[..],
+            std::path::Path::new("synthetic.pcap"),
+            &crate::DecodeConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(d.summary.data_packets, s.data_packets, "{:?}", d.summary);
+        // Most rays hit the room: 384 firings per packet, some escape through the ceiling.
+        let n = d.cloud.len() as u64;
+        assert!(n > s.data_packets * 200 && n <= s.data_packets * 384, "{n}");
+    }
+}
