@@ -161,3 +161,30 @@ fn cloud_laz_crash_1769bd425712db7c862967f48cbcb9613dca8d68() {
         assert!(e.to_string().contains("crash-1769"), "{e}");
     }
 }
+
+/// A LAS 1.4 extended VLR declaring 8.4e18 bytes: `las` 0.9 sized its buffer by it (an abort).
+/// Refused at the EVLR's record length field.
+#[test]
+fn cloud_las_crash_7112c1c2b1ba92edd174f6a6d92e505c017cef2a() {
+    let e = regression_error(
+        "cloud_las",
+        "crash-7112c1c2b1ba92edd174f6a6d92e505c017cef2a",
+        Format::Las,
+    );
+    assert!(e.contains("an extended VLR ending within the file"), "{e}");
+}
+
+/// A LASzip VLR declaring no items: `laz` 0.12 panicked (`There should be at least one
+/// LazItem`). Refused at the item count.
+#[test]
+fn cloud_laz_crash_cb1d79cbdec3d19bc0ba4d5cf300a0b11cc8ba45() {
+    let e = regression_error(
+        "cloud_laz",
+        "crash-cb1d79cbdec3d19bc0ba4d5cf300a0b11cc8ba45",
+        Format::Laz,
+    );
+    assert!(
+        e.contains("a LASzip VLR declaring at least one item"),
+        "{e}"
+    );
+}

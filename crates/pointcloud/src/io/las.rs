@@ -465,6 +465,68 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
     Ok(())
 }
 
+/// Checks the variable length records before the `las` crate reads them. `las` 0.9 sizes an
+/// extended VLR's data by its u64 length before reading it (fuzz cloud_las/crash-7112…: an
+/// 8.4e18-byte allocation), so the EVLR it reads (the first, when a LAS 1.4 header declares
+/// any) must end within the file. A LASzip VLR must declare at least one item: `laz` 0.12
+/// panics on none (cloud_laz/crash-cb1d…: `There should be at least one LazItem`).
+fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
+    let err = |off: u64, e: String, f: String| Error::format(path, Location::Offset(off), e, f);
+    let mut f = open_file(path)?;
+    let mut read_at = |off: u64, buf: &mut [u8]| -> Result<bool> {
+        if off.checked_add(buf.len() as u64).is_none_or(|e| e > flen) {
+            return Ok(false);
+        }
+        f.seek(SeekFrom::Start(off))
+            .and_then(|_| f.read_exact(buf))
+            .map_err(|e| Error::io(path, e))?;
+        Ok(true)
+    };
+    if b[25] >= 4 && b.len() >= 247 {
+        let start = u64::from_le_bytes(b[235..243].try_into().expect("8 bytes"));
+        let n = u32::from_le_bytes(b[243..247].try_into().expect("4 bytes"));
+        let mut len = [0u8; 8];
+        if start > 0 && n > 0 && read_at(start.saturating_add(20), &mut len)? {
+            let len = u64::from_le_bytes(len);
+            let left = flen.saturating_sub(start + 60);
+            if len > left {
+                return Err(err(
+                    start + 20,
+                    format!(
+                        "an extended VLR ending within the file ({left} bytes after its header)"
+                    ),
+                    format!("a record length of {len} bytes"),
+                ));
+            }
+        }
+    }
+    if !raw.compressed {
+        return Ok(());
+    }
+    let n_vlrs = u32::from_le_bytes(b[100..104].try_into().expect("4 bytes"));
+    let mut pos = u64::from(u16::from_le_bytes([b[94], b[95]]));
+    let mut head = [0u8; 54];
+    for _ in 0..n_vlrs {
+        if !read_at(pos, &mut head)? {
+            break; // `las` reports the truncated VLR
+        }
+        let len = u64::from(u16::from_le_bytes([head[20], head[21]]));
+        let laszip = head[2..18].starts_with(b"laszip encoded")
+            && head[2 + 14..18].iter().all(|&c| c == 0)
+            && u16::from_le_bytes([head[18], head[19]]) == 22204;
+        let mut items = [0u8; 2];
+        if laszip && len >= 34 && read_at(pos + 54 + 32, &mut items)? && items == [0, 0] {
+            return Err(err(
+                pos + 54 + 32,
+                "a LASzip VLR declaring at least one item".into(),
+                "0 items".into(),
+            ));
+        }
+        pos += 54 + len;
+    }
+    Ok(())
+}
+
 /// Checks the chunk count of a LAZ file's chunk table before the `laz` crate reads it: `laz`
 /// 0.12 reserves 16 bytes per declared chunk up front (fuzz cloud_laz/crash-3705…: 2.8e9 chunks,
 /// a 45 GB allocation). Every chunk starts with its first point raw, so the point data before
@@ -615,6 +677,7 @@ impl LasReader {
             .read_to_end(&mut head)
             .map_err(|e| Error::io(path, e))?;
         let raw = check_header(path, flen, &head)?;
+        check_vlrs(path, flen, &head, &raw)?;
         if raw.compressed {
             check_laz_chunk_table(path, flen, &raw)?;
         }
