@@ -53,7 +53,8 @@ subset() { # DIR FIRST COUNT
 import os, sys
 s, out, first, m = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 names = []
-lines = [l for l in open(os.path.join(s, "cameras/colmap/images.txt")) if l.strip() and not l.startswith("#")]
+# Two lines per image; the second (its 2D points) may be empty, so only comments are dropped.
+lines = [l for l in open(os.path.join(s, "cameras/colmap/images.txt")) if not l.startswith("#")]
 for l in lines[0::2]:
     t = l.split(); names.append((int(t[0]), os.path.splitext(" ".join(t[9:]))[0]))
 names = sorted(names)[:first]
@@ -81,23 +82,28 @@ timed() { # timed CMD... → WALL CPU DETS
   CPU=$(echo "$U + $S2" | bc -l)
   DETS=$("$PY" -c 'import json,sys; d=json.load(open(sys.argv[1])); s=d.get("summary", d); print(s.get("before_fp"), "->", d.get("detections"))' "$T.json")
 }
-rust() { # DIR
-  "$B" project --cameras "$1/cameras/colmap" --masks "$1/masks" --cloud "$1/sfm/cloud.ply" \
-    -o "$W/dets.json" --json
+rust() { # DIR → the fruitcloud project command line in RUST (timed runs it: no shell function)
+  RUST=("$B" project --cameras "$1/cameras/colmap" --masks "$1/masks" --cloud "$1/sfm/cloud.ply"
+    -o "$W/dets.json" --json)
 }
 full=(); fullc=(); sub=(); subc=(); numpy=(); numpyc=(); dets=""
 for _ in $(seq "$REP"); do
-  timed rust "$W/run"; full+=("$WALL"); fullc+=("$CPU"); dets="rust($N) $DETS"
-  timed rust "$W/peer"; sub+=("$WALL"); subc+=("$CPU"); dets="$dets, rust($M) $DETS"
+  rust "$W/run"; timed "${RUST[@]}"; full+=("$WALL"); fullc+=("$CPU"); dets="rust($N) $DETS"
+  rust "$W/peer"; timed "${RUST[@]}"; sub+=("$WALL"); subc+=("$CPU"); dets="$dets, rust($M) $DETS"
 done
-timed rust "$S"; ALLW=$WALL; ALLC=$CPU; dets="$dets, rust($NALL) $DETS"
+rust "$S"; timed "${RUST[@]}"; ALLW=$WALL; ALLC=$CPU; dets="$dets, rust($NALL) $DETS"
 for _ in $(seq "${NUMPY_REPEATS:-1}"); do
   timed env OMP_NUM_THREADS=1 "$PY" benches/project/numpy_project.py "$W/peer"; numpy+=("$WALL"); numpyc+=("$CPU"); dets="$dets, numpy($M) $DETS"
 done
 # Metrics against the simulator's ground truth (separate from the timed runs).
 "$B" project --cameras "$S/cameras/colmap" --masks "$W/run/masks" --cloud "$S/sfm/cloud.ply" \
   --gt "$S/gt/annotations" -o "$W/dets.json" --json > "$W/metrics.json"
-MET=$("$PY" -c 'import json,sys; d=json.load(open(sys.argv[1])); m=d["metrics"]; print("DR %.3f, R %.3f, P %.3f, FPR %.3f, MDR %.3f, F1 %.3f (fruits %d, TP %d, FP %d, MD %d; %d detections, %s before FP)" % (m["dr"], m["recall"], m["precision"], m["fpr"], m["mdr"], m["f1"], m["fruits"], m["tp"], m["fp"], m["md"], d["detections"], d["summary"]["before_fp"]))' "$W/metrics.json")
+"$B" project --cameras "$S/cameras/colmap" --masks "$S/masks" --cloud "$S/sfm/cloud.ply" \
+  --gt "$S/gt/annotations" -o "$W/dets.json" --json > "$W/metrics_all.json"
+metrics() {
+  "$PY" -c 'import json,sys; d=json.load(open(sys.argv[1])); m=d["metrics"]; print("DR %.3f, R %.3f, P %.3f, FPR %.3f, MDR %.3f, F1 %.3f (fruits %d, TP %d, FP %d, MD %d; %d detections, %s before FP)" % (m["dr"], m["recall"], m["precision"], m["fpr"], m["mdr"], m["f1"], m["fruits"], m["tp"], m["fp"], m["md"], d["detections"], d["summary"]["before_fp"]))' "$1"
+}
+MET=$(metrics "$W/metrics.json"); MET_ALL=$(metrics "$W/metrics_all.json")
 rm -f "$T" "$T.json"
 med() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 R=$(med "${full[@]}"); RC=$(med "${fullc[@]}"); RS=$(med "${sub[@]}"); RSC=$(med "${subc[@]}")
@@ -123,6 +129,6 @@ OUT=benches/project/results-$(date +%F).md
   echo "numpy($M) $(paste -d/ <(printf '%s\n' "${numpy[@]}") <(printf '%s\n' "${numpyc[@]}") | tr '\n' ' ')."
   echo "Load before each run (1-min load average / runnable processes at nice ≤ 0 / at nice > 0): ${LOADS[*]}."
   echo "Detections (before FP -> after): $dets."
-  echo "Against the simulator's ground truth (\`--gt sim/gt/annotations\`, $N photos): $MET."
+  echo "Against the simulator's ground truth (\`--gt sim/gt/annotations\`): $N photos: $MET; all $NALL photos: $MET_ALL."
 } | tee -a "$OUT"
 [ "${KEEP:-0}" = 1 ] || rm -rf "$W"
