@@ -188,3 +188,20 @@ fn cloud_laz_crash_cb1d79cbdec3d19bc0ba4d5cf300a0b11cc8ba45() {
         "{e}"
     );
 }
+
+/// A LAZ file declaring LASzip v3 (layered) items with the pointwise compressor (1): `laz` 0.12
+/// then reads the layer sizes 4 bytes off from where the chunk walk checks them and zero-fills
+/// a 4 GiB layer (out of memory under libFuzzer's 2 GB limit). Refused at the compressor field.
+#[test]
+fn cloud_laz_oom_45b3fb1c26cdcc54d859880950a93fa97b039ba0() {
+    let e = regression_error(
+        "cloud_laz",
+        "oom-45b3fb1c26cdcc54d859880950a93fa97b039ba0",
+        Format::Laz,
+    );
+    assert!(
+        e.contains("a chunked LASzip compressor (2 or 3) for LASzip v3 items")
+            && e.contains("compressor 1"),
+        "{e}"
+    );
+}

@@ -469,7 +469,8 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
 /// extended VLR's data by its u64 length before reading it (fuzz cloud_las/crash-7112…: an
 /// 8.4e18-byte allocation), so the EVLR it reads (the first, when a LAS 1.4 header declares
 /// any) must end within the file. A LASzip VLR must declare at least one item: `laz` 0.12
-/// panics on none (cloud_laz/crash-cb1d…: `There should be at least one LazItem`).
+/// panics on none (cloud_laz/crash-cb1d…: `There should be at least one LazItem`); with LASzip
+/// v3 (layered) items its compressor must be a chunked one (cloud_laz/oom-45b3…).
 fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
     let err = |off: u64, e: String, f: String| Error::format(path, Location::Offset(off), e, f);
     let mut f = open_file(path)?;
@@ -515,12 +516,36 @@ fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
             && head[2 + 14..18].iter().all(|&c| c == 0)
             && u16::from_le_bytes([head[18], head[19]]) == 22204;
         let mut items = [0u8; 2];
-        if laszip && len >= 34 && read_at(pos + 54 + 32, &mut items)? && items == [0, 0] {
-            return Err(err(
-                pos + 54 + 32,
-                "a LASzip VLR declaring at least one item".into(),
-                "0 items".into(),
-            ));
+        if laszip && len >= 34 && read_at(pos + 54 + 32, &mut items)? {
+            let n_items = u64::from(u16::from_le_bytes(items));
+            if n_items == 0 {
+                return Err(err(
+                    pos + 54 + 32,
+                    "a LASzip VLR declaring at least one item".into(),
+                    "0 items".into(),
+                ));
+            }
+            // LASzip v3 items (types 10-14, point formats 6-10) are layered: each chunk holds
+            // its point count and layer sizes after the first point, and the chunk table offset
+            // comes first. The pointwise compressor (1) has neither, so `laz` would read the
+            // layer sizes from other bytes than the ones [`check_laz_layers`] checks (fuzz
+            // cloud_laz/oom-45b3…: a 4 GiB layer zero-filled). No LASzip writer pairs them.
+            let mut compressor = [0u8; 2];
+            let mut desc = vec![0u8; 6 * n_items.min(len.saturating_sub(34) / 6) as usize];
+            if read_at(pos + 54, &mut compressor)? && read_at(pos + 54 + 34, &mut desc)? {
+                let compressor = u16::from_le_bytes(compressor);
+                let layered = desc
+                    .chunks_exact(6)
+                    .any(|it| (10..=14).contains(&u16::from_le_bytes([it[0], it[1]])));
+                if layered && !matches!(compressor, 2 | 3) {
+                    return Err(err(
+                        pos + 54,
+                        "a chunked LASzip compressor (2 or 3) for LASzip v3 items (point formats 6-10)"
+                            .into(),
+                        format!("compressor {compressor}"),
+                    ));
+                }
+            }
         }
         pos += 54 + len;
     }
