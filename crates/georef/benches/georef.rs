@@ -8,7 +8,6 @@
 mod generator;
 
 use georef::{GeorefConfig, Georeferencer, Interpolation};
-use pointcloud::PointCloud;
 use std::time::Instant;
 
 /// CPU time of this process (user + system) [s], from /proc/self/stat (Linux; 0 elsewhere): on a
@@ -40,15 +39,8 @@ fn main() {
             interpolation: mode,
             ..Default::default()
         };
-        let block = cfg.stream_chunk_points;
         // Pre-cut blocks, as a streaming reader would hand them over.
-        let blocks: Vec<PointCloud> = (0..n)
-            .step_by(block)
-            .map(|s| {
-                let idx: Vec<usize> = (s..(s + block).min(n)).collect();
-                cloud.select(&idx)
-            })
-            .collect();
+        let blocks = generator::blocks(&cloud, cfg.stream_chunk_points);
         let mut rates = Vec::new();
         let mut cpu_rates = Vec::new();
         for _ in 0..5 {

@@ -9,7 +9,6 @@ mod generator;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use georef::{GeorefConfig, Georeferencer, Interpolation};
-use pointcloud::PointCloud;
 use std::hint::black_box;
 
 fn benches(c: &mut Criterion) {
@@ -26,11 +25,7 @@ fn benches(c: &mut Criterion) {
             interpolation: mode,
             ..Default::default()
         };
-        let block = cfg.stream_chunk_points;
-        let blocks: Vec<PointCloud> = (0..n)
-            .step_by(block)
-            .map(|s| cloud.select(&(s..(s + block).min(n)).collect::<Vec<_>>()))
-            .collect();
+        let blocks = generator::blocks(&cloud, cfg.stream_chunk_points);
         g.bench_function(format!("georeference_1M_{name}"), |b| {
             b.iter(|| {
                 let mut geo = Georeferencer::new(track.clone(), report.clone(), span, &cfg)

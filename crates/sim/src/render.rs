@@ -428,6 +428,17 @@ pub struct Render {
     pub fruit: Vec<u16>,
 }
 
+/// Records a primary ray's nearest surface in a pixel: object, range and fruit label (0 unless
+/// a fruit). Shared by [`render`] and [`render_labels`], whose labels must agree.
+fn store_hit(world: &World, hit: &SurfaceHit, object: &mut u32, t: &mut f32, fruit: &mut u16) {
+    *object = hit.object;
+    *t = hit.t as f32;
+    let l = world.label(hit.object);
+    if l >= 1 {
+        *fruit = l.min(i32::from(u16::MAX)) as u16;
+    }
+}
+
 /// Renders `view`; the sensor noise comes from the streams `(seed, purpose, view_key, row)`.
 pub fn render(world: &World, view: &View, purpose: Stream, view_key: u64) -> Render {
     let (w, h) = (view.width(), view.height());
@@ -453,12 +464,7 @@ pub fn render(world: &World, view: &View, purpose: Stream, view_key: u64) -> Ren
                 };
                 let c = match world.trace_hint(&ray, &mut hint) {
                     Some(hit) => {
-                        obj[col] = hit.object;
-                        tt[col] = hit.t as f32;
-                        let l = world.label(hit.object);
-                        if l >= 1 {
-                            fr[col] = l.min(i32::from(u16::MAX)) as u16;
-                        }
+                        store_hit(world, &hit, &mut obj[col], &mut tt[col], &mut fr[col]);
                         world.shade_hint(&ray, &hit, &mut occluder)
                     }
                     None => world.sky(ray.d),
@@ -665,14 +671,7 @@ pub fn render_labels(world: &World, view: &View, cones: &PixelCones) -> Result<R
                     continue;
                 }
                 match world.trace_hint(&ray, &mut hint) {
-                    Some(hit) => {
-                        obj[col] = hit.object;
-                        tt[col] = hit.t as f32;
-                        let l = world.label(hit.object);
-                        if l >= 1 {
-                            fr[col] = l.min(i32::from(u16::MAX)) as u16;
-                        }
-                    }
+                    Some(hit) => store_hit(world, &hit, &mut obj[col], &mut tt[col], &mut fr[col]),
                     None => {
                         obj[col] = NONE;
                         tt[col] = f32::INFINITY;

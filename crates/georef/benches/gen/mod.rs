@@ -55,3 +55,12 @@ pub fn capture(n: usize) -> (PointCloud, Track, TrackReport) {
     };
     (cloud, track, report)
 }
+
+/// `cloud` cut into blocks of `block` points, as a streaming reader hands them over.
+pub fn blocks(cloud: &PointCloud, block: usize) -> Vec<PointCloud> {
+    let n = cloud.len();
+    (0..n)
+        .step_by(block)
+        .map(|s| cloud.select(&(s..(s + block).min(n)).collect::<Vec<_>>()))
+        .collect()
+}
