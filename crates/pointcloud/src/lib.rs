@@ -33,6 +33,7 @@ pub mod detection;
 pub mod error;
 pub mod gt;
 pub mod io;
+pub mod mcap_bounds;
 pub mod utm;
 
 pub use cloud::{ExtraColumn, Frame, PointCloud, TimeReference, label};

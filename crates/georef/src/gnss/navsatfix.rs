@@ -11,6 +11,7 @@
 
 use super::{Coords, RawFixes, StampSource, TimeKind};
 use crate::error::{Error, Result};
+use pointcloud::mcap_bounds::{READ_BLOCK_BYTES, RecordScan, mcap_record_limit};
 use std::path::Path;
 
 /// The decoded fields of one NavSatFix message that the track needs.
@@ -93,17 +94,6 @@ pub fn decode(data: &[u8]) -> std::result::Result<NavSatFix, (usize, String)> {
     })
 }
 
-/// Largest ratio of a record inside a compressed chunk to the file's length accepted, as in
-/// `pcap_velodyne::container::mcap` (a bound on what a hostile header can make the reader
-/// allocate).
-const MAX_MCAP_COMPRESSION_RATIO: u64 = 64;
-/// The record length limit for small files [bytes].
-const MIN_MCAP_RECORD_LIMIT_BYTES: u64 = 16 << 20;
-/// The record length limit never exceeds this [bytes].
-const MAX_MCAP_RECORD_LIMIT_BYTES: u64 = 1 << 30;
-/// Most bytes handed to the reader at once [bytes].
-const READ_BLOCK_BYTES: usize = 1 << 20;
-
 /// One message of the file: channel id, log time [ns], CDR bytes.
 struct RawMessage {
     channel_id: u16,
@@ -113,107 +103,30 @@ struct RawMessage {
 
 /// Channels (topic, schema id, encoding), schemas (id → name) and messages of an MCAP file, read
 /// linearly with bounded allocations: the `mcap` sans-io reader gets a record length limit of
-/// `len × 64` clamped to [16 MiB, 1 GiB], and bytes in blocks of at most 1 MiB, so a record or
-/// chunk declaring more than the file can hold fails with an error instead of an allocation.
+/// `len × 64` clamped to [16 MiB, 1 GiB] (`mcap_record_limit`), and bytes in blocks of at most
+/// 1 MiB, so a record or chunk declaring more than the file can hold fails with an error instead
+/// of an allocation.
 type Channels = std::collections::HashMap<u16, (String, u16, String)>;
 type Schemas = std::collections::HashMap<u16, String>;
 
-/// Checks what the `mcap` reader trusts without checking: every top-level record must end within
-/// the file, and every record inside an uncompressed chunk within the chunk's records (`mcap`
-/// 0.26 subtracts such a record's length from the bytes left in the chunk, an overflow when it
-/// is longer: a panic with overflow checks, a runaway read without). Compressed chunks are
-/// bounded by the decompressor. Stops at the footer, at a record the file cuts short (the
-/// reader reports those), or at bytes that are no MCAP file.
+/// Checks what the `mcap` reader trusts without checking (see [`pointcloud::mcap_bounds`]): every
+/// top-level record must end within the file, every record of an uncompressed chunk within the
+/// chunk, and a chunk's `uncompressed_size` must be one its `compressed_size` can give. Stops at
+/// the footer or at a record the file cuts short (the reader reports those); bytes that are no
+/// MCAP file are left to the reader.
 fn check_mcap_records(path: &Path, bytes: &[u8]) -> Result<()> {
-    const HEAD: u64 = 9;
-    let len = bytes.len() as u64;
-    let u64_at = |o: u64| -> Option<u64> {
-        let o = usize::try_from(o).ok()?;
-        Some(u64::from_le_bytes(
-            bytes.get(o..o.checked_add(8)?)?.try_into().ok()?,
-        ))
-    };
-    let u32_at = |o: u64| -> Option<u32> {
-        let o = usize::try_from(o).ok()?;
-        Some(u32::from_le_bytes(
-            bytes.get(o..o.checked_add(4)?)?.try_into().ok()?,
-        ))
-    };
     if !bytes.starts_with(b"\x89MCAP0\r\n") {
         return Ok(());
     }
-    let mut at = 8u64;
-    while at + HEAD <= len {
-        let op = bytes[at as usize];
-        let Some(rec_len) = u64_at(at + 1) else { break };
-        let body = at + HEAD;
-        if rec_len > len - body {
-            return Err(Error::binary(
-                path,
-                at,
-                format!("a record (opcode 0x{op:02x}) ending within the file of {len} bytes"),
-                format!(
-                    "a declared length of {rec_len} bytes ({} bytes are left after its header)",
-                    len - body
-                ),
-            ));
-        }
-        if op == 0x02 {
-            break;
-        }
-        // Chunk: start, end time, uncompressed size, crc, compression, compressed size, records.
-        if op == 0x06 && rec_len >= 32 {
-            let Some(name_len) = u32_at(body + 28) else {
-                break;
-            };
-            let name_len = u64::from(name_len);
-            if name_len == 0 && rec_len >= 40 {
-                let Some(compressed) = u64_at(body + 32) else {
-                    break;
-                };
-                let records = body + 40;
-                let end = records.saturating_add(compressed).min(body + rec_len);
-                let mut inner = records;
-                while inner < end {
-                    let left = end - inner;
-                    let inner_len = if left >= HEAD {
-                        u64_at(inner + 1)
-                    } else {
-                        None
-                    };
-                    match inner_len {
-                        Some(l) if l <= left - HEAD => inner += HEAD + l,
-                        _ => {
-                            return Err(Error::binary(
-                                path,
-                                inner,
-                                format!(
-                                    "a record ending within its uncompressed chunk ({left} bytes left in the chunk)"
-                                ),
-                                match inner_len {
-                                    Some(l) => format!(
-                                        "a record (opcode 0x{:02x}) of {l} bytes after its header",
-                                        bytes[inner as usize]
-                                    ),
-                                    None => format!("{left} bytes, less than a record header"),
-                                },
-                            ));
-                        }
-                    }
-                }
-            }
-        }
-        at = body + rec_len;
-    }
-    Ok(())
+    RecordScan::new(Some(bytes.len() as u64))
+        .feed(0, bytes)
+        .map_err(|(offset, expected, found)| Error::binary(path, offset, expected, found))
 }
 
 fn read_mcap(path: &Path, bytes: &[u8]) -> Result<(Channels, Schemas, Vec<RawMessage>)> {
     check_mcap_records(path, bytes)?;
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
-    let limit = (bytes.len() as u64)
-        .saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
-        .clamp(MIN_MCAP_RECORD_LIMIT_BYTES, MAX_MCAP_RECORD_LIMIT_BYTES);
+    let limit = mcap_record_limit(Some(bytes.len() as u64));
     let mut reader = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_validate_chunk_crcs(true)
@@ -490,8 +403,9 @@ mod tests {
         // magic 8 + header 17 + chunk head 9 + 40.
         assert!(e.contains("fix.mcap") && e.contains("offset 74"), "{e}");
         assert!(
-            e.contains("a record ending within its uncompressed chunk (29 bytes left")
-                && e.contains("opcode 0x04) of 30 bytes"),
+            e.contains(
+                "a record ending within its uncompressed chunk (20 bytes left after its header)"
+            ) && e.contains("opcode 0x04) of 30 bytes"),
             "{e}"
         );
         let e = parse(
@@ -502,7 +416,11 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(e.contains("3 bytes, less than a record header"), "{e}");
+        assert!(
+            e.contains("a record header within its uncompressed chunk")
+                && e.contains("3 bytes left in the chunk"),
+            "{e}"
+        );
         // A well-formed uncompressed chunk still reads (no messages on the topic).
         let mut ok = vec![0x04];
         ok.extend(3u64.to_le_bytes());

@@ -10,15 +10,17 @@
 //!
 //! Bounded memory on hostile files: the reader allocates what record and chunk headers declare,
 //! so (1) reads are asked for in blocks of at most [`READ_BLOCK_BYTES`] (its buffer only grows
-//! with bytes that exist), (2) every top-level record is checked as its header streams past
-//! ([`RecordScan`]): it must end within the file, and a chunk's `uncompressed_size` may exceed
-//! its `compressed_size` by at most [`MAX_MCAP_COMPRESSION_RATIO`], and (3) the reader gets a
-//! record length limit of [`mcap_record_limit`] (file length × that ratio, clamped), which also
-//! bounds the records inside compressed chunks.
+//! with bytes that exist), (2) every record header is checked as it streams past
+//! ([`RecordScan`], shared with georef's NavSatFix reader): it must end within the file (or its
+//! uncompressed chunk), and a chunk's `uncompressed_size` may exceed its `compressed_size` by at
+//! most [`pointcloud::mcap_bounds::MAX_MCAP_COMPRESSION_RATIO`], and (3) the reader gets a record
+//! length limit of [`pointcloud::mcap_bounds::mcap_record_limit`] (file length × that ratio,
+//! clamped), which also bounds the records inside compressed chunks.
 
 use crate::error::{Error, Result};
 use crate::types::DATA_PACKET_BYTES;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use pointcloud::mcap_bounds::{READ_BLOCK_BYTES, RecordScan};
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -105,224 +107,6 @@ impl<'a> Cdr<'a> {
     }
 }
 
-/// Largest ratio of a chunk's `uncompressed_size` to its `compressed_size` accepted (zstd and
-/// lz4 reach about 3× on Velodyne packets; 64× leaves room for sparse data).
-pub const MAX_MCAP_COMPRESSION_RATIO: u64 = 64;
-/// The record length limit for small files or files of unknown length [bytes].
-pub const MIN_MCAP_RECORD_LIMIT_BYTES: u64 = 16 << 20;
-/// The record length limit never exceeds this [bytes].
-pub const MAX_MCAP_RECORD_LIMIT_BYTES: u64 = 1 << 30;
-/// Most bytes asked from the source in one read [bytes].
-pub const READ_BLOCK_BYTES: usize = 1 << 20;
-
-/// The largest record (top-level, or inside a decompressed chunk) accepted in an MCAP file of
-/// `file_len` bytes: `file_len × MAX_MCAP_COMPRESSION_RATIO`, clamped to
-/// [`MIN_MCAP_RECORD_LIMIT_BYTES`, `MAX_MCAP_RECORD_LIMIT_BYTES`] (the maximum when the length
-/// is unknown).
-pub fn mcap_record_limit(file_len: Option<u64>) -> u64 {
-    file_len.map_or(MAX_MCAP_RECORD_LIMIT_BYTES, |n| {
-        n.saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
-            .clamp(MIN_MCAP_RECORD_LIMIT_BYTES, MAX_MCAP_RECORD_LIMIT_BYTES)
-    })
-}
-
-/// Follows the top-level records of an MCAP file through the bytes fed to the reader and checks
-/// each header before the reader acts on it (see the module docs).
-#[derive(Debug)]
-pub(crate) struct RecordScan {
-    file_len: Option<u64>,
-    limit: u64,
-    /// File offset of the next top-level record's opcode.
-    next: u64,
-    /// The head of that record collected so far (opcode, length, chunk header).
-    head: Vec<u8>,
-    /// The footer was seen: only the closing magic follows.
-    done: bool,
-    /// Inside an uncompressed chunk: file offsets of its next record and of the end of its
-    /// records (`mcap` 0.26 subtracts each such record's length from the chunk's bytes left
-    /// without checking it: an overflow panic, or a runaway read without overflow checks).
-    inner: Option<(u64, u64)>,
-}
-
-/// A hostile or damaged record header: `(offset, expected, found)`.
-pub(crate) type ScanError = (u64, String, String);
-
-impl RecordScan {
-    pub(crate) fn new(file_len: Option<u64>) -> Self {
-        RecordScan {
-            file_len,
-            limit: mcap_record_limit(file_len),
-            next: 8,
-            head: Vec::new(),
-            done: false,
-            inner: None,
-        }
-    }
-
-    /// Checks the record headers among `bytes`, which start at file offset `start` (bytes are
-    /// fed in file order).
-    pub(crate) fn feed(&mut self, start: u64, bytes: &[u8]) -> std::result::Result<(), ScanError> {
-        let end = start + bytes.len() as u64;
-        while !self.done {
-            let base = match self.inner {
-                Some((n, e)) if n == e => {
-                    self.inner = None;
-                    continue;
-                }
-                Some((n, e)) if e - n < 9 => {
-                    return Err((
-                        n,
-                        "a record header within its uncompressed chunk".into(),
-                        format!("{} bytes left in the chunk", e - n),
-                    ));
-                }
-                Some((n, _)) => n,
-                None => self.next,
-            };
-            let at = base + self.head.len() as u64;
-            if at < start || at >= end {
-                return Ok(());
-            }
-            let want = if self.inner.is_some() {
-                9
-            } else {
-                self.head_len()
-            };
-            let from = (at - start) as usize;
-            let k = (want - self.head.len()).min(bytes.len() - from);
-            self.head.extend_from_slice(&bytes[from..from + k]);
-            if self.head.len() == want {
-                if self.inner.is_some() {
-                    self.check_inner()?;
-                } else if self.head_len() == want {
-                    self.check()?;
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// Bytes of the head needed: 9 (opcode + length), for a chunk its header up to
-    /// `compressed_size` (9 + 32, then 9 + 40 + the compression name).
-    fn head_len(&self) -> usize {
-        if self.head.len() < 9 || self.head[0] != 0x06 {
-            return 9;
-        }
-        if self.head.len() < 9 + 32 {
-            return 9 + 32;
-        }
-        let cl = u32::from_le_bytes(self.head[37..41].try_into().expect("4 bytes")) as usize;
-        9 + 40 + cl.min(64)
-    }
-
-    fn check(&mut self) -> std::result::Result<(), ScanError> {
-        let (op, len) = (
-            self.head[0],
-            u64::from_le_bytes(self.head[1..9].try_into().expect("8 bytes")),
-        );
-        let at = self.next;
-        let body = at + 9;
-        if let Some(fl) = self.file_len
-            && len > fl.saturating_sub(body)
-        {
-            return Err((
-                at,
-                format!("a record (opcode 0x{op:02x}) ending within the file of {fl} bytes"),
-                format!(
-                    "a declared length of {len} bytes ({} bytes are left after its header)",
-                    fl.saturating_sub(body)
-                ),
-            ));
-        }
-        if op == 0x06 {
-            let h = &self.head[9..];
-            let u64_at = |o: usize| u64::from_le_bytes(h[o..o + 8].try_into().expect("8 bytes"));
-            let uncompressed = u64_at(16);
-            let cl = u32::from_le_bytes(h[28..32].try_into().expect("4 bytes")) as usize;
-            if cl > 64 || (40 + cl) as u64 > len {
-                return Err((
-                    body + 28,
-                    format!(
-                        "a chunk compression name of at most 64 bytes within the chunk of {len} bytes"
-                    ),
-                    format!("a name of {cl} bytes"),
-                ));
-            }
-            let compressed = u64_at(32 + cl);
-            let name = String::from_utf8_lossy(&h[32..32 + cl]).into_owned();
-            if compressed > len - 40 - cl as u64 {
-                return Err((
-                    body + 32 + cl as u64,
-                    format!(
-                        "a chunk compressed_size within the chunk's {} bytes of records",
-                        len - 40 - cl as u64
-                    ),
-                    format!("{compressed}"),
-                ));
-            }
-            let bound = if name.is_empty() {
-                compressed
-            } else {
-                compressed
-                    .saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
-                    .saturating_add(4096)
-                    .min(self.limit)
-            };
-            if uncompressed > bound {
-                return Err((
-                    body + 16,
-                    format!(
-                        "a chunk uncompressed_size of at most {bound} bytes ({compressed} {} bytes{})",
-                        if name.is_empty() {
-                            "uncompressed"
-                        } else {
-                            name.as_str()
-                        },
-                        if name.is_empty() {
-                            String::new()
-                        } else {
-                            format!(" × {MAX_MCAP_COMPRESSION_RATIO}")
-                        }
-                    ),
-                    format!("{uncompressed}"),
-                ));
-            }
-            if name.is_empty() {
-                let records = body + 40 + cl as u64;
-                self.inner = Some((records, records.saturating_add(compressed)));
-            }
-        }
-        if op == 0x02 {
-            self.done = true;
-        }
-        self.next = body.saturating_add(len);
-        self.head.clear();
-        Ok(())
-    }
-
-    /// Checks the head of the next record inside an uncompressed chunk (see [`Self::inner`]).
-    fn check_inner(&mut self) -> std::result::Result<(), ScanError> {
-        let (n, e) = self.inner.expect("inside a chunk");
-        let (op, len) = (
-            self.head[0],
-            u64::from_le_bytes(self.head[1..9].try_into().expect("8 bytes")),
-        );
-        let left = e - n - 9;
-        if len > left {
-            return Err((
-                n,
-                format!(
-                    "a record ending within its uncompressed chunk ({left} bytes left after its header)"
-                ),
-                format!("a record (opcode 0x{op:02x}) of {len} bytes"),
-            ));
-        }
-        self.inner = Some((n + 9 + len, e));
-        self.head.clear();
-        Ok(())
-    }
-}
-
 /// A decoded `VelodyneScan` message: header stamp [s], frame id, and packets as
 /// `(stamp [s], byte range in the message)`.
 #[derive(Debug, Clone, PartialEq)]
@@ -399,7 +183,7 @@ impl<R: Read> McapSource<R> {
             .filter(|m| m.is_file())
             .map(|m| m.len());
         let scan = RecordScan::new(file_len);
-        let limit = usize::try_from(scan.limit).unwrap_or(usize::MAX);
+        let limit = usize::try_from(scan.limit()).unwrap_or(usize::MAX);
         McapSource {
             r,
             reader: LinearReader::new_with_options(
@@ -448,7 +232,7 @@ impl<R: Read> McapSource<R> {
                 let found = match e {
                     mcap::McapError::RecordTooLarge { opcode, len } => format!(
                         "a record (opcode 0x{opcode:02x}) of {len} bytes, over the limit of {} bytes for this file",
-                        self.scan.limit
+                        self.scan.limit()
                     ),
                     e => e.to_string(),
                 };
@@ -725,16 +509,5 @@ mod tests {
         if let Err(e) = read_all("attach.mcap", &f) {
             assert!(e.to_string().contains("attach.mcap"), "{e}");
         }
-    }
-
-    #[test]
-    fn the_record_limit_follows_the_file_length() {
-        assert_eq!(mcap_record_limit(Some(100)), MIN_MCAP_RECORD_LIMIT_BYTES);
-        assert_eq!(mcap_record_limit(Some(1 << 20)), 64 << 20);
-        assert_eq!(
-            mcap_record_limit(Some(1 << 40)),
-            MAX_MCAP_RECORD_LIMIT_BYTES
-        );
-        assert_eq!(mcap_record_limit(None), MAX_MCAP_RECORD_LIMIT_BYTES);
     }
 }
