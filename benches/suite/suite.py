@@ -42,7 +42,13 @@ REAL_PCAP = "real/GRAP-UdL-AT_MTLS_velodyne_data_20frames_sample.pcap"
 REAL_GNSS = "real/GNSS_Track_data_sample.txt"
 
 
+# The highest 1-minute load average seen at any log line of this run (the benchmark itself adds
+# up to one per core).
+LOAD_MAX = [0.0]
+
+
 def log(*a):
+    LOAD_MAX[0] = max(LOAD_MAX[0], os.getloadavg()[0])
     print(time.strftime("%H:%M:%S"), *a, file=sys.stderr, flush=True)
 
 
@@ -290,6 +296,7 @@ class Suite:
         """Writes results.json and BENCHMARKS.md after every stage, so a run cut short still
         leaves the stages it finished."""
         self.results["load_end"] = os.getloadavg()
+        self.results["load_max"] = max(LOAD_MAX[0], self.results["load_end"][0])
         self.results["seconds"] = time.time() - t0
         self.results["complete"] = done
         with open(os.path.join(self.work, "results.json"), "w") as f:
@@ -412,11 +419,19 @@ def write_markdown(res, a):
     L.append(f"- CPU: {ls.get('Model name', '?')}; {ls.get('CPU(s)', m.get('nproc'))} logical CPUs "
              f"({ls.get('Core(s) per socket', '?')} cores/socket × {ls.get('Socket(s)', '?')} sockets, "
              f"{ls.get('Thread(s) per core', '?')} threads/core); {m.get('mem_total_gib', '?')} GiB RAM; {m['platform']}")
+    load_max = res.get("load_max")
     L.append(f"- Load average (1, 5, 15 min) at start {tuple(round(x, 1) for x in res['load_start'])}, "
-             f"at end {tuple(round(x, 1) for x in res['load_end'])}.")
-    L.append("- **The machine was shared**: other engineers' builds and tests ran at the same time (see the load "
-             "averages), so absolute times are noisy and pessimistic; the ratios, measured back to back, are the "
-             "meaningful figures. Rerun `benches/suite/run.sh` on an idle machine for clean absolute numbers.")
+             f"at end {tuple(round(x, 1) for x in res['load_end'])}"
+             + (f", highest 1-min load seen during the run {load_max:.1f}." if load_max is not None else "."))
+    ncpu = int(ls.get("CPU(s)") or m.get("nproc") or 1)
+    if load_max is not None and load_max <= ncpu + 0.5:
+        L.append(f"- **Quiet machine**: nothing else of note ran beside the benchmark (the 1-min load never "
+                 f"passed {ncpu + 0.5:.1f}; the benchmark itself accounts for up to {ncpu}).")
+    else:
+        L.append("- **The machine was shared**: other engineers' builds and tests ran at the same time (see the "
+                 "load averages), so absolute times are noisy and pessimistic; the ratios, measured back to back, "
+                 "are the meaningful figures. Rerun `benches/suite/run.sh` on an idle machine for clean absolute "
+                 "numbers.")
     L.append("- Threads: every implementation used its default on this machine (fruitcloud: Rayon, all cores; "
              "scikit-learn `n_jobs=-1`; Open3D OpenMP; velodyne_decoder single-threaded C++).")
     L.append("- Versions: " + ", ".join(f"{k} {v}" for k, v in m["versions"].items()) + f"; Python {m['python']}.")
@@ -524,10 +539,13 @@ def write_markdown(res, a):
                  "`fruitcloud project` (whole process; with `--project-runner` also the Rust bench runner "
                  "`project_bench_run`) vs `benches/project/numpy_project.py` (vectorised numpy + scikit-learn + "
                  "SciPy implementation of the same algorithm; whole process, and its own timer which excludes "
-                 "the interpreter start and imports). The numpy `seconds` of the last run is shown.")
+                 "the interpreter start and imports). The numpy `seconds` of the last run is shown. *Before FP*: "
+                 "the candidates of association and visibility; the published 6-feature false-positive SVM then "
+                 "keeps a candidate only when enough photos see it, so the small sets (few photos per apple, the "
+                 "cameras spread over the same 10 m row) keep few or none.")
         L.append("")
-        L.append("| photos | points | fruitcloud project s | bench runner s | numpy s (own timer) | numpy s (process) | ratio numpy ÷ fruitcloud (process) | detections fruitcloud / numpy | peak MB fruitcloud | peak MB numpy |")
-        L.append("|---|---|---|---|---|---|---|---|---|---|")
+        L.append("| photos | points | fruitcloud project s | bench runner s | numpy s (own timer) | numpy s (process) | ratio numpy ÷ fruitcloud (process) | before FP fruitcloud / numpy | detections fruitcloud / numpy | peak MB fruitcloud | peak MB numpy |")
+        L.append("|---|---|---|---|---|---|---|---|---|---|---|")
         for r in st["project"]:
             c, n = r["cli"], r["numpy"]
             rr = r.get("rust_runner")
@@ -535,6 +553,8 @@ def write_markdown(res, a):
             own = (n.get("result") or {}).get("seconds")
             L.append(f"| {r['photos']} | {r['points']:,} | {c['median_s']:.2f} | {rs} | "
                      f"{'?' if own is None else f'{own:.2f}'} | {n['median_s']:.2f} | {ratio(n, c)} | "
+                     f"{((c.get('result') or {}).get('summary') or {}).get('before_fp')} / "
+                     f"{(n.get('result') or {}).get('before_fp')} | "
                      f"{(c.get('result') or {}).get('detections')} / {(n.get('result') or {}).get('detections')} | "
                      f"{fmt_mb(c)} | {fmt_mb(n)} |")
         L.append("")
@@ -599,7 +619,7 @@ def main():
         a.cloud_sizes = [187_500, 375_000, 750_000, 1_500_000]
         a.trees_for_clouds = 3
         a.pipeline_trees = [1, 2, 3, 4]
-        a.project_sizes = [(4, 62_500), (8, 125_000), (16, 250_000), (32, 500_000)]
+        a.project_sizes = [(8, 125_000), (16, 250_000), (32, 500_000), (64, 1_000_000)]
     Suite(a).run()
 
 
