@@ -35,21 +35,9 @@ pub fn iso_utc(t: f64) -> String {
     format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}.{milli:03}Z")
 }
 
-/// Parses `hhmmss[.sss]` (NMEA, GRAP TXT column 1, which may have lost its leading zero:
-/// `80150.95` = 08:01:50.95) into seconds of day.
-pub fn parse_hhmmss(s: &str) -> Option<f64> {
-    let v: f64 = s.trim().parse().ok()?;
-    if !(0.0..240_000.0).contains(&v) {
-        return None;
-    }
-    let h = (v / 10_000.0).floor();
-    let m = ((v - h * 10_000.0) / 100.0).floor();
-    let sec = v - h * 10_000.0 - m * 100.0;
-    if h >= 24.0 || m >= 60.0 || sec >= 61.0 {
-        return None;
-    }
-    Some(h * 3600.0 + m * 60.0 + sec)
-}
+/// `hhmmss[.sss]` (NMEA, GRAP TXT column 1, which may have lost its leading zero:
+/// `80150.95` = 08:01:50.95) → seconds of day; shared with the decoder's position packets.
+pub use pointcloud::nmea::parse_hhmmss;
 
 /// Parses `hh:mm:ss[.sss]` into seconds of day.
 pub fn parse_hms_colon(s: &str) -> Option<f64> {

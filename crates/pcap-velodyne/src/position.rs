@@ -92,34 +92,10 @@ pub enum NmeaError {
     Field(&'static str),
 }
 
-/// XOR of the bytes between `$` and `*`.
-pub fn nmea_checksum(body: &str) -> u8 {
-    body.bytes().fold(0u8, |a, b| a ^ b)
-}
-
-fn parse_hms(s: &str) -> Option<f64> {
-    if s.len() < 6 || !s.as_bytes()[..6].iter().all(u8::is_ascii_digit) {
-        return None;
-    }
-    let h: f64 = s[0..2].parse().ok()?;
-    let m: f64 = s[2..4].parse().ok()?;
-    let sec: f64 = s[4..].parse().ok()?;
-    (h < 24.0 && m < 60.0 && sec < 61.0).then_some(h * 3600.0 + m * 60.0 + sec)
-}
-
-fn parse_angle(v: &str, hemi: &str, deg_digits: usize) -> Option<f64> {
-    if !v.is_ascii() || v.len() < deg_digits + 2 {
-        return None;
-    }
-    let d: f64 = v[..deg_digits].parse().ok()?;
-    let m: f64 = v[deg_digits..].parse().ok()?;
-    let a = d + m / 60.0;
-    match hemi {
-        "N" | "E" => Some(a),
-        "S" | "W" => Some(-a),
-        _ => None,
-    }
-}
+/// XOR of the bytes between `$` and `*` (the field parsers are shared with georef's NMEA logs:
+/// [`pointcloud::nmea`]).
+pub use pointcloud::nmea::checksum as nmea_checksum;
+use pointcloud::nmea::{parse_coord, parse_ddmmyy, parse_hhmmss};
 
 pub use pointcloud::civil::{civil_from_days, days_from_civil};
 
@@ -144,38 +120,27 @@ pub fn parse_nmea(sentence: &str) -> Result<NmeaFix, NmeaError> {
         if f.len() < 10 {
             return Err(NmeaError::Field("RMC field count"));
         }
-        let tod = parse_hms(f[1]).ok_or(NmeaError::Field("RMC time"))?;
-        let date = f[9];
-        if date.len() != 6 || !date.bytes().all(|b| b.is_ascii_digit()) {
-            return Err(NmeaError::Field("RMC date"));
-        }
-        let d: u32 = date[0..2].parse().unwrap_or(0);
-        let m: u32 = date[2..4].parse().unwrap_or(0);
-        let y: i64 = date[4..6].parse().unwrap_or(0);
-        if !(1..=31).contains(&d) || !(1..=12).contains(&m) {
-            return Err(NmeaError::Field("RMC date"));
-        }
-        // Two-digit years: 1980..2079 (GPS epoch onward).
-        let year = if y >= 80 { 1900 + y } else { 2000 + y };
+        let tod = parse_hhmmss(f[1]).ok_or(NmeaError::Field("RMC time"))?;
+        let days = parse_ddmmyy(f[9]).ok_or(NmeaError::Field("RMC date"))?;
         Ok(NmeaFix {
             kind: NmeaKind::Rmc,
             time_of_day_s: tod,
-            days_since_epoch: Some(days_from_civil(year, m, d)),
-            lat_deg: parse_angle(f[3], f[4], 2),
-            lon_deg: parse_angle(f[5], f[6], 3),
+            days_since_epoch: Some(days),
+            lat_deg: parse_coord(f[3], f[4], 2, "N", "S"),
+            lon_deg: parse_coord(f[5], f[6], 3, "E", "W"),
             valid: f[2] == "A",
         })
     } else if id.len() == 5 && id.ends_with("GGA") {
         if f.len() < 7 {
             return Err(NmeaError::Field("GGA field count"));
         }
-        let tod = parse_hms(f[1]).ok_or(NmeaError::Field("GGA time"))?;
+        let tod = parse_hhmmss(f[1]).ok_or(NmeaError::Field("GGA time"))?;
         Ok(NmeaFix {
             kind: NmeaKind::Gga,
             time_of_day_s: tod,
             days_since_epoch: None,
-            lat_deg: parse_angle(f[2], f[3], 2),
-            lon_deg: parse_angle(f[4], f[5], 3),
+            lat_deg: parse_coord(f[2], f[3], 2, "N", "S"),
+            lon_deg: parse_coord(f[4], f[5], 3, "E", "W"),
             valid: f[6].parse::<u32>().is_ok_and(|q| q > 0),
         })
     } else {

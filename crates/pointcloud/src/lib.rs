@@ -34,6 +34,7 @@ pub mod error;
 pub mod gt;
 pub mod io;
 pub mod mcap_bounds;
+pub mod nmea;
 pub mod utm;
 
 pub use cloud::{ExtraColumn, Frame, PointCloud, TimeReference, label};

@@ -9,6 +9,7 @@ use crate::mtls::PassPlan;
 use crate::rng::{Stream, normal, stream};
 use crate::scene::Scene;
 use pointcloud::atomic;
+use pointcloud::nmea::checksum;
 use pointcloud::utm::{UtmZone, from_utm};
 use std::path::Path;
 
@@ -88,10 +89,6 @@ pub fn write_grap_txt(path: &Path, epochs: &[Epoch], local_utc_offset_h: f64) ->
         Ok(())
     })?;
     Ok(())
-}
-
-fn checksum(body: &str) -> u8 {
-    body.bytes().fold(0, |a, b| a ^ b)
 }
 
 fn nmea_angle(v: f64, deg_digits: usize) -> String {

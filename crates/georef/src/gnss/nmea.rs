@@ -11,43 +11,9 @@
 
 use super::{Coords, NmeaHeight, RawFixes, TimeKind};
 use crate::error::{Error, Result};
-use crate::time::{DAY_S, days_from_civil, parse_hhmmss};
+use crate::time::DAY_S;
+use pointcloud::nmea::{checksum, parse_coord, parse_ddmmyy, parse_hhmmss};
 use std::path::Path;
-
-/// `ddmm.mmmm` + hemisphere → signed degrees.
-fn parse_coord(v: &str, hemi: &str, deg_digits: usize, pos: &str, neg: &str) -> Option<f64> {
-    if v.len() < deg_digits + 2 {
-        return None;
-    }
-    let d: f64 = v.get(..deg_digits)?.parse().ok()?;
-    let m: f64 = v.get(deg_digits..)?.parse().ok()?;
-    if !(0.0..60.0).contains(&m) {
-        return None;
-    }
-    let x = d + m / 60.0;
-    if hemi.eq_ignore_ascii_case(pos) {
-        Some(x)
-    } else if hemi.eq_ignore_ascii_case(neg) {
-        Some(-x)
-    } else {
-        None
-    }
-}
-
-fn parse_date(ddmmyy: &str) -> Option<i64> {
-    if ddmmyy.len() != 6 || !ddmmyy.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    let d: u32 = ddmmyy[0..2].parse().ok()?;
-    let m: u32 = ddmmyy[2..4].parse().ok()?;
-    let y: i64 = ddmmyy[4..6].parse().ok()?;
-    if !(1..=31).contains(&d) || !(1..=12).contains(&m) {
-        return None;
-    }
-    // NMEA's two-digit year: 80-99 → 19xx, 00-79 → 20xx.
-    let y = if y >= 80 { 1900 + y } else { 2000 + y };
-    Some(days_from_civil(y, m, d))
-}
 
 /// Parses an NMEA log.
 pub fn parse(path: &Path, text: &str, height: NmeaHeight) -> Result<RawFixes> {
@@ -77,7 +43,7 @@ pub fn parse(path: &Path, text: &str, height: NmeaHeight) -> Result<RawFixes> {
             None => (&s[1..], None),
         };
         if let Some(c) = sum {
-            let want = body.bytes().fold(0u8, |a, b| a ^ b);
+            let want = checksum(body);
             let got = u8::from_str_radix(c, 16).ok();
             if got != Some(want) {
                 return Err(Error::line(
@@ -150,7 +116,7 @@ pub fn parse(path: &Path, text: &str, height: NmeaHeight) -> Result<RawFixes> {
                     continue;
                 }
                 let tod = parse_hhmmss(f[1]).ok_or_else(|| bad("RMC time hhmmss.ss", f[1]))?;
-                let day = parse_date(f[9]).ok_or_else(|| bad("RMC date ddmmyy", f[9]))?;
+                let day = parse_ddmmyy(f[9]).ok_or_else(|| bad("RMC date ddmmyy", f[9]))?;
                 last_rmc = Some((day, tod));
                 // An RMC right after the GGA of the same second dates that GGA too.
                 if let Some(g) = ggas.last_mut()
@@ -211,9 +177,10 @@ pub fn parse(path: &Path, text: &str, height: NmeaHeight) -> Result<RawFixes> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::time::days_from_civil;
 
     fn with_sum(s: &str) -> String {
-        let c = s.bytes().fold(0u8, |a, b| a ^ b);
+        let c = checksum(s);
         format!("${s}*{c:02X}")
     }
 
