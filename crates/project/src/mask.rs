@@ -149,6 +149,14 @@ pub fn rle_from_string(s: &str) -> std::result::Result<Vec<u64>, String> {
             if p >= b.len() {
                 return Err("a complete RLE string, found a truncated run".into());
             }
+            // At most 12 characters (60 bits) per run: a 13th would shift the sign extension
+            // below past the i64 (fuzz masks_coco/crash-2f3b…: `attempt to shift left with
+            // overflow`); no image needs runs of 2^60 pixels.
+            if k == 12 {
+                return Err(format!(
+                    "RLE runs of at most 12 characters (below 2^60), found a longer run at character {p}"
+                ));
+            }
             let c = b[p] as i64 - 48;
             if !(0..64).contains(&c) {
                 return Err(format!(
@@ -166,12 +174,12 @@ pub fn rle_from_string(s: &str) -> std::result::Result<Vec<u64>, String> {
                 }
                 break;
             }
-            if k > 12 {
-                return Err("RLE runs below 2^60".into());
-            }
         }
+        // Runs after the second are stored as differences to the run two before.
         if cnts.len() > 2 {
-            x += cnts[cnts.len() - 2];
+            x = x.checked_add(cnts[cnts.len() - 2]).ok_or_else(|| {
+                format!("RLE runs below 2^63, found one overflowing at character {p}")
+            })?;
         }
         cnts.push(x);
     }

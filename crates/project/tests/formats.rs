@@ -35,6 +35,52 @@ fn png_label_images_round_trip_with_sidecar_scores() {
     );
 }
 
+/// pycocotools' `rleToString` for one stored value (a run, or a run's difference to the run two
+/// before).
+fn rle_char_code(mut x: i64, out: &mut String) {
+    loop {
+        let mut c = x & 0x1f;
+        x >>= 5;
+        let more = if c & 0x10 != 0 { x != -1 } else { x != 0 };
+        if more {
+            c |= 0x20;
+        }
+        out.push((c as u8 + 48) as char);
+        if !more {
+            break;
+        }
+    }
+}
+
+#[test]
+fn coco_rle_strings_with_huge_runs_are_errors() {
+    // 12 characters (60 bits) per run at most: the 13-character run of fuzz
+    // masks_coco/crash-2f3b… made the sign extension shift past 64 bits.
+    let mut s = String::new();
+    rle_char_code(1 << 58, &mut s);
+    assert_eq!(s.len(), 12);
+    assert_eq!(mask::rle_from_string(&s).unwrap(), vec![1 << 58]);
+    let e = mask::rle_from_string("_eimage_idfiN").unwrap_err();
+    assert!(e.contains("at most 12 characters"), "{e}");
+    // Differences that sum past 2^63 along one chain of runs.
+    let mut s = String::new();
+    for _ in 0..3 {
+        rle_char_code(1, &mut s);
+    }
+    for _ in 0..70 {
+        rle_char_code((1 << 59) - 1, &mut s);
+    }
+    let e = mask::rle_from_string(&s).unwrap_err();
+    assert!(e.contains("RLE runs below 2^63"), "{e}");
+    // Runs that sum to a negative count are refused too.
+    let mut s = String::new();
+    for x in [1, 1, 1, -5] {
+        rle_char_code(x, &mut s);
+    }
+    let e = mask::rle_from_string(&s).unwrap_err();
+    assert!(e.contains("non-negative RLE runs, found -4"), "{e}");
+}
+
 #[test]
 fn coco_rle_string_and_list_and_polygons() {
     // pycocotools' string form: 5 bits per character + 48, continuation bit 0x20, sign bit 0x10;

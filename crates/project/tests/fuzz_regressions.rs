@@ -1,4 +1,4 @@
-//! The camera readers on the inputs the fuzzers found hanging or crashing them
+//! The camera and mask readers on the inputs the fuzzers found hanging or crashing them
 //! (`fuzz/regressions/`): each must end quickly in an error naming the file and the place.
 
 use std::path::Path;
@@ -49,4 +49,17 @@ fn metashape_xml_chunk_rotation_must_be_a_rotation() {
         .to_string();
     assert!(e.contains("cameras.xml"), "{e}");
     assert!(e.contains("a rotation matrix"), "{e}");
+}
+
+/// A COCO RLE string with a run of 13 characters: the sign extension of its last character
+/// shifted -1 by 65 bits (`attempt to shift left with overflow` in `mask::rle_from_string`).
+#[test]
+fn masks_coco_crash_2f3b7e9e6ae0160f346c7561b6085b3b3bb8e031() {
+    let name = "crash-2f3b7e9e6ae0160f346c7561b6085b3b3bb8e031";
+    let e = project::mask::RegionMasks::read_coco(&input("masks_coco", name))
+        .expect_err("an RLE run of 13 characters")
+        .to_string();
+    assert!(e.contains(name), "{e}");
+    assert!(e.contains("annotations[0].segmentation.counts"), "{e}");
+    assert!(e.contains("RLE runs of at most 12 characters"), "{e}");
 }
