@@ -404,6 +404,28 @@ fn fuzz_capture_mcap_crash_5408f30a618501d7e8b7a06f192d5728fe8eef90() {
     only_files(d.path(), &["crash.mcap"]);
 }
 
+/// fuzz/regressions/capture_mcap/oom-e4d03a11…: a record inside a zstd chunk declares
+/// 754,974,720 bytes, which `mcap` reserves before decompressing; read as a stream (no file
+/// length) the old 1 GiB limit let it through (766 MB peak). By path, the file's limit refuses it.
+#[test]
+fn fuzz_capture_mcap_oom_e4d03a117c1b09ca71786e829a460179ecf6d5be() {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path().join("oom.mcap");
+    std::fs::write(
+        &p,
+        fuzz_input(
+            "capture_mcap",
+            "oom-e4d03a117c1b09ca71786e829a460179ecf6d5be",
+        ),
+    )
+    .unwrap();
+    decode_json(d.path(), &p).fails_with(&[
+        "oom.mcap, byte offset 12157",
+        "found a record (opcode 0x00) of 754974720 bytes, over the limit of 16777216 bytes for this file of 14181 bytes",
+    ]);
+    only_files(d.path(), &["oom.mcap"]);
+}
+
 /// fuzz/regressions/gnss_navsatfix/crash-52dda782…: a top-level record declares 1.4e19 bytes;
 /// `mcap::MessageStream` aborted on the allocation. Now a bounded, named error.
 #[test]
@@ -1180,6 +1202,26 @@ fn coco_annotation_of_unknown_image() {
         "coco.json",
         "expected annotations[0].image_id listed in \"images\"",
         "found 7",
+    ]);
+    assert!(!ps.p("dets.json").exists());
+}
+
+/// fuzz/regressions/masks_coco/crash-2f3b7e9e…: an RLE run of 13 characters; its sign extension
+/// shifted past 64 bits (a panic). Now a named error.
+#[test]
+fn fuzz_masks_coco_crash_2f3b7e9e6ae0160f346c7561b6085b3b3bb8e031() {
+    let ps = PhotoSet::new();
+    std::fs::write(
+        ps.p("coco.json"),
+        fuzz_input(
+            "masks_coco",
+            "crash-2f3b7e9e6ae0160f346c7561b6085b3b3bb8e031",
+        ),
+    )
+    .unwrap();
+    ps.project("colmap", "coco.json").fails_with(&[
+        "coco.json",
+        "expected annotations[0].segmentation.counts: RLE runs of at most 12 characters",
     ]);
     assert!(!ps.p("dets.json").exists());
 }

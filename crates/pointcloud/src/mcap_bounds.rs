@@ -20,7 +20,7 @@
 /// Largest ratio of a chunk's `uncompressed_size` to its `compressed_size` accepted (zstd and
 /// lz4 reach about 3× on Velodyne packets; 64× leaves room for sparse data).
 pub const MAX_MCAP_COMPRESSION_RATIO: u64 = 64;
-/// The record length limit for small files or files of unknown length [bytes].
+/// The record length limit for small files and for streams of unknown length [bytes].
 pub const MIN_MCAP_RECORD_LIMIT_BYTES: u64 = 16 << 20;
 /// The record length limit never exceeds this [bytes].
 pub const MAX_MCAP_RECORD_LIMIT_BYTES: u64 = 1 << 30;
@@ -29,10 +29,15 @@ pub const READ_BLOCK_BYTES: usize = 1 << 20;
 
 /// The largest record (top-level, or inside a decompressed chunk) accepted in an MCAP file of
 /// `file_len` bytes: `file_len × MAX_MCAP_COMPRESSION_RATIO`, clamped to
-/// [`MIN_MCAP_RECORD_LIMIT_BYTES`, `MAX_MCAP_RECORD_LIMIT_BYTES`] (the maximum when the length
-/// is unknown).
+/// [`MIN_MCAP_RECORD_LIMIT_BYTES`, `MAX_MCAP_RECORD_LIMIT_BYTES`]. A stream of unknown length
+/// (`None`: a pipe, an in-memory reader) gets the small-file limit, 16 MiB: `mcap` reserves a
+/// record inside a compressed chunk before decompressing it, and nothing bounds that record but
+/// this limit when the chunk's compressed size cannot be checked against the file (fuzz
+/// capture_mcap/oom-e4d0…: a 14 kB stream declared a 755 MB record inside a zstd chunk and got
+/// it reserved under the old 1 GiB limit for streams). Chunks and records of real Velodyne
+/// recordings are far smaller; open a larger one by path.
 pub fn mcap_record_limit(file_len: Option<u64>) -> u64 {
-    file_len.map_or(MAX_MCAP_RECORD_LIMIT_BYTES, |n| {
+    file_len.map_or(MIN_MCAP_RECORD_LIMIT_BYTES, |n| {
         n.saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
             .clamp(MIN_MCAP_RECORD_LIMIT_BYTES, MAX_MCAP_RECORD_LIMIT_BYTES)
     })
@@ -76,6 +81,11 @@ impl RecordScan {
     /// The record length limit for this file ([`mcap_record_limit`] of its length).
     pub fn limit(&self) -> u64 {
         self.limit
+    }
+
+    /// The file's length, when known.
+    pub fn file_len(&self) -> Option<u64> {
+        self.file_len
     }
 
     /// Checks the record headers among `bytes`, which start at file offset `start` (bytes are
@@ -294,7 +304,7 @@ mod tests {
             mcap_record_limit(Some(1 << 40)),
             MAX_MCAP_RECORD_LIMIT_BYTES
         );
-        assert_eq!(mcap_record_limit(None), MAX_MCAP_RECORD_LIMIT_BYTES);
+        assert_eq!(mcap_record_limit(None), MIN_MCAP_RECORD_LIMIT_BYTES);
         assert_eq!(
             RecordScan::new(Some(100)).limit(),
             MIN_MCAP_RECORD_LIMIT_BYTES

@@ -231,8 +231,13 @@ impl<R: Read> McapSource<R> {
             let ev = ev.map_err(|e| {
                 let found = match e {
                     mcap::McapError::RecordTooLarge { opcode, len } => format!(
-                        "a record (opcode 0x{opcode:02x}) of {len} bytes, over the limit of {} bytes for this file",
-                        self.scan.limit()
+                        "a record (opcode 0x{opcode:02x}) of {len} bytes, over the limit of {} bytes for {}",
+                        self.scan.limit(),
+                        match self.scan.file_len() {
+                            Some(n) => format!("this file of {n} bytes"),
+                            None => "a stream of unknown length (open the file by path for more)"
+                                .to_string(),
+                        }
                     ),
                     e => e.to_string(),
                 };
@@ -400,6 +405,42 @@ mod tests {
         let e = read_all("bag.mcap", bytes).unwrap_err().to_string();
         assert!(e.contains("bag.mcap"), "{e}");
         assert!(e.contains("over the limit of 16777216 bytes"), "{e}");
+    }
+
+    /// fuzz/regressions/capture_mcap/oom-e4d03a11…: a 14 kB capture read as a stream (the
+    /// harness's `decode_reader(Cursor)`, no file length) whose zstd chunk declares a record of
+    /// 754,974,720 bytes, which `mcap` reserved before decompressing it (766 MB peak) under the
+    /// old 1 GiB limit for streams; now the stream limit (16 MiB) refuses it. By path the file's
+    /// own limit refuses it the same way.
+    #[test]
+    fn capture_mcap_oom_e4d03a117c1b09ca71786e829a460179ecf6d5be() {
+        let bytes = include_bytes!(
+            "../../../../fuzz/regressions/capture_mcap/oom-e4d03a117c1b09ca71786e829a460179ecf6d5be"
+        );
+        let mut src = McapSource::new(
+            &bytes[..],
+            &[],
+            Path::new("stream.mcap"),
+            "/velodyne_packets",
+        );
+        let e = loop {
+            match src.next_packet() {
+                Ok(Some(_)) => {}
+                Ok(None) => panic!("the oversized record must be refused"),
+                Err(e) => break e.to_string(),
+            }
+        };
+        assert!(e.contains("stream.mcap"), "{e}");
+        assert!(
+            e.contains("of 754974720 bytes, over the limit of 16777216 bytes"),
+            "{e}"
+        );
+        assert!(e.contains("a stream of unknown length"), "{e}");
+        let e = read_all("oom.mcap", bytes).unwrap_err().to_string();
+        assert!(
+            e.contains("over the limit of 16777216 bytes for this file of 14181 bytes"),
+            "{e}"
+        );
     }
 
     fn record(op: u8, body: &[u8]) -> Vec<u8> {
