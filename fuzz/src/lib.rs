@@ -146,23 +146,47 @@ pub fn cloud(ext: &str, data: &[u8]) {
     panic!("the {ext} reader yields chunks without end");
 }
 
-/// Lets an integer-overflow panic raised inside the `laz` crate unwind to
-/// `pointcloud::io::las`'s panic guard (which makes it a format error) instead of aborting.
-/// cargo-fuzz builds every crate with overflow checks; `laz` 0.12's decoders multiply decoded
-/// values in `i32` as LASzip does (fuzz cloud_laz/crash-1769…: `point6.rs:788`, GPS time
-/// difference × 500), which wraps in fruitcloud's release builds and in LASzip. Corrupt
-/// arithmetic-coded data cannot be checked before decoding, so these are no findings. Any
-/// other panic still aborts (the hook libFuzzer installed runs for it).
+/// The `debug_assert!`s of `laz` 0.12.2's arithmetic decoder and its symbol models (file, line):
+/// range checks of values decoded from the compressed bytes, which release builds (and LASzip)
+/// do not make: a corrupt payload truncates the value and decoding goes on to an error or to
+/// garbage points (fuzz cloud_laz/crash-a99d…: `decoders.rs:284`, `sym < (1 << 16)` in
+/// `read_short`; a release build reads it as `point record 0 of 40 … failed to fill whole
+/// buffer`). Pinned to the locked `laz` version: after an upgrade the lines move, these panics
+/// abort again and the fuzzer finds them for review.
+const LAZ_DECODER_DEBUG_ASSERTS: &[(&str, u32)] = &[
+    ("laz-0.12.2/src/decoders.rs", 240),
+    ("laz-0.12.2/src/decoders.rs", 271),
+    ("laz-0.12.2/src/decoders.rs", 284),
+    ("laz-0.12.2/src/models.rs", 142),
+    ("laz-0.12.2/src/models.rs", 151),
+];
+
+/// Lets two kinds of panic raised inside the `laz` crate unwind to `pointcloud::io::las`'s panic
+/// guard (which makes them a format error) instead of aborting, because both exist only in builds
+/// with debug assertions (cargo-fuzz builds every crate so):
+/// - integer overflow: `laz` 0.12's decoders multiply decoded values in `i32` as LASzip does
+///   (fuzz cloud_laz/crash-1769…: `point6.rs:788`, GPS time difference × 500), which wraps in
+///   fruitcloud's release builds and in LASzip;
+/// - the decoder's `debug_assert!`s listed in [`LAZ_DECODER_DEBUG_ASSERTS`].
+///
+/// Corrupt arithmetic-coded data cannot be checked before decoding, so these are no findings.
+/// Any other panic still aborts (the hook libFuzzer installed runs for it).
 fn tolerate_laz_overflow_checks() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let libfuzzer_hook = std::panic::take_hook();
         std::panic::set_hook(Box::new(move |info| {
-            let in_laz = info.location().is_some_and(|l| l.file().contains("/laz-"));
-            let overflow = info
-                .payload_as_str()
-                .is_some_and(|m| m.starts_with("attempt to ") && m.ends_with(" with overflow"));
-            if !(in_laz && overflow) {
+            let msg = info.payload_as_str().unwrap_or("");
+            let tolerated = info.location().is_some_and(|l| {
+                let in_laz = l.file().contains("/laz-");
+                let overflow = msg.starts_with("attempt to ") && msg.ends_with(" with overflow");
+                let decoder_assert = msg.starts_with("assertion failed")
+                    && LAZ_DECODER_DEBUG_ASSERTS
+                        .iter()
+                        .any(|&(f, line)| l.file().ends_with(f) && l.line() == line);
+                in_laz && (overflow || decoder_assert)
+            });
+            if !tolerated {
                 libfuzzer_hook(info);
             }
         }));

@@ -162,6 +162,21 @@ fn cloud_laz_crash_1769bd425712db7c862967f48cbcb9613dca8d68() {
     }
 }
 
+/// Corrupt Point14 data on which `laz` 0.12's arithmetic decoder reads a 16-bit symbol of 2^16 or
+/// more (`decoders.rs:284`, `debug_assert!(sym < (1 << 16))`): with debug assertions (this test
+/// build, cargo-fuzz) a panic, which the reader's guard turns into a format error; a release
+/// build truncates the symbol as LASzip does and ends in `point record 0 of 40 … failed to fill
+/// whole buffer`. Either way an error naming the file, and no panic leaves the reader.
+#[test]
+fn cloud_laz_crash_a99d573110faebe56679ead921bdd44ea0208ff8() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../fuzz/regressions/cloud_laz/crash-a99d573110faebe56679ead921bdd44ea0208ff8");
+    let e = read(&p, Some(Format::Laz))
+        .expect_err("corrupt Point14 data")
+        .to_string();
+    assert!(e.contains("crash-a99d"), "{e}");
+}
+
 /// A LAS 1.4 extended VLR declaring 8.4e18 bytes: `las` 0.9 sized its buffer by it (an abort).
 /// Refused at the EVLR's record length field.
 #[test]
