@@ -177,6 +177,24 @@ fn cloud_laz_crash_a99d573110faebe56679ead921bdd44ea0208ff8() {
     assert!(e.contains("crash-a99d"), "{e}");
 }
 
+/// A LASzip VLR whose items do not describe the point record: a Point14 item of 23 bytes (30
+/// by definition) and 18 extra bytes, 41 bytes for a 48-byte record. `laz` 0.12 split each
+/// record by the item sizes and panicked (`mid > len` in `byteslice.rs:75`, release builds too).
+/// Refused at the item's size field, as LASzip's own item check does.
+#[test]
+fn cloud_laz_crash_2e9d3c7086c8aae37783317b6649deb5cea3cfe6() {
+    let e = regression_error(
+        "cloud_laz",
+        "crash-2e9d3c7086c8aae37783317b6649deb5cea3cfe6",
+        Format::Laz,
+    );
+    assert!(e.contains("byte offset 2397"), "{e}");
+    assert!(
+        e.contains("expected a LASzip Point14 item (type 10) of 30 bytes, found 23 bytes"),
+        "{e}"
+    );
+}
+
 /// A LAS 1.4 extended VLR declaring 8.4e18 bytes: `las` 0.9 sized its buffer by it (an abort).
 /// Refused at the EVLR's record length field.
 #[test]

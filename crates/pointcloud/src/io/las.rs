@@ -533,6 +533,7 @@ fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
             let mut compressor = [0u8; 2];
             let mut desc = vec![0u8; 6 * n_items.min(len.saturating_sub(34) / 6) as usize];
             if read_at(pos + 54, &mut compressor)? && read_at(pos + 54 + 34, &mut desc)? {
+                check_laszip_items(path, pos + 54 + 34, &desc, raw.record_len)?;
                 let compressor = u16::from_le_bytes(compressor);
                 let layered = desc
                     .chunks_exact(6)
@@ -548,6 +549,56 @@ fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
             }
         }
         pos += 54 + len;
+    }
+    Ok(())
+}
+
+/// Checks the item list of a LASzip VLR (6 bytes per item: type, size, version; `at` is the file
+/// offset of the first) against the point record it describes, as LASzip's `check_items` does:
+/// every item of a fixed-size type has that size, and the sizes add up to the record length.
+/// `laz` 0.12 does not check: it splits each point record by the items' sizes and panicked on
+/// `split_at_mut` when they overran it (fuzz cloud_laz/crash-2e9d…: a Point14 item of 23 bytes,
+/// items of 41 bytes for a 48-byte record).
+fn check_laszip_items(path: &Path, at: u64, desc: &[u8], record_len: u64) -> Result<()> {
+    let mut sum = 0u64;
+    for (k, it) in desc.chunks_exact(6).enumerate() {
+        let (kind, size) = (
+            u16::from_le_bytes([it[0], it[1]]),
+            u16::from_le_bytes([it[2], it[3]]),
+        );
+        // LASzip item types: 0 Byte, 6 Point10, 7 GpsTime11, 8 Rgb12, 9 Wavepacket13,
+        // 10 Point14, 11 Rgb14, 12 RgbNir14, 13 Wavepacket14, 14 Byte14.
+        let fixed = match kind {
+            6 => Some((20, "Point10")),
+            7 => Some((8, "GpsTime11")),
+            8 => Some((6, "Rgb12")),
+            9 => Some((29, "Wavepacket13")),
+            10 => Some((30, "Point14")),
+            11 => Some((6, "Rgb14")),
+            12 => Some((8, "RgbNir14")),
+            13 => Some((29, "Wavepacket14")),
+            _ => None,
+        };
+        let off = at + 6 * k as u64;
+        if let Some((want, name)) = fixed
+            && size != want
+        {
+            return Err(Error::format(
+                path,
+                Location::Offset(off + 2),
+                format!("a LASzip {name} item (type {kind}) of {want} bytes"),
+                format!("{size} bytes"),
+            ));
+        }
+        sum += u64::from(size);
+    }
+    if !desc.is_empty() && sum != record_len {
+        return Err(Error::format(
+            path,
+            Location::Offset(at),
+            format!("LASzip items adding up to the point record length of {record_len} bytes"),
+            format!("{} items of {sum} bytes", desc.len() / 6),
+        ));
     }
     Ok(())
 }
