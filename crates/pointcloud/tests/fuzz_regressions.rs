@@ -195,6 +195,26 @@ fn cloud_laz_crash_2e9d3c7086c8aae37783317b6649deb5cea3cfe6() {
     );
 }
 
+/// A 2 kB TXT file whose header line holds ~1500 empty names: each repeat searched for a free
+/// `_k` suffix from `_2` through a list, O(k³) in all (over 10 s with debug assertions, the
+/// fuzzer's timeout). Now a quick error (the header names no x) with the same unique names.
+#[test]
+fn cloud_txt_timeout_d39d83296aaf6fbfdfb7629e287475e634feeb94() {
+    let t0 = std::time::Instant::now();
+    let e = regression_error(
+        "cloud_txt",
+        "timeout-d39d83296aaf6fbfdfb7629e287475e634feeb94",
+        Format::Txt,
+    );
+    let secs = t0.elapsed().as_secs_f64();
+    assert!(secs < 1.0, "{secs:.2} s for 2 kB");
+    assert!(e.contains("line 1"), "{e}");
+    assert!(
+        e.contains("a header row naming columns x, y and z (no column x)"),
+        "{e}"
+    );
+}
+
 /// A LAS 1.4 extended VLR declaring 8.4e18 bytes: `las` 0.9 sized its buffer by it (an abort).
 /// Refused at the EVLR's record length field.
 #[test]

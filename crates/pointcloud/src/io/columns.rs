@@ -23,6 +23,7 @@
 //! A header row (or a MAT column list) always overrides this heuristic.
 
 use crate::cloud::{ExtraColumn, PointCloud};
+use std::collections::{HashMap, HashSet};
 
 /// Rows inspected by the unnamed-column heuristic.
 pub const SAMPLE_ROWS: usize = 1000;
@@ -125,17 +126,28 @@ pub(crate) fn map_names(names: &[String]) -> Vec<Col> {
             }
         }
     }
-    // Extra names must stay unique.
-    let mut seen: Vec<String> = Vec::new();
+    // Extra names must stay unique: a repeated name gets the first free `_2`, `_3`, ... suffix.
+    // The next suffix to try is kept per name (a rejected candidate stays rejected: `seen` only
+    // grows), so k repeats of one name cost O(k), not O(k³) as a fresh search from `_2` with a
+    // list look-up did (fuzz cloud_txt/timeout-d39d…: 2 kB, one header line of ~1500 empty
+    // names, 0.5 s in release and over 10 s with debug assertions).
+    let mut seen: HashSet<String> = HashSet::new();
+    let mut next_suffix: HashMap<String, u64> = HashMap::new();
     for c in out.iter_mut() {
         if let Col::Extra(n) = c {
-            let base = n.clone();
-            let mut k = 2;
-            while seen.contains(n) || is_reserved(n) {
-                *n = format!("{base}_{k}");
-                k += 1;
+            if seen.contains(n.as_str()) || is_reserved(n) {
+                let base = std::mem::take(n);
+                let k = next_suffix.entry(base.clone()).or_insert(2);
+                loop {
+                    let cand = format!("{base}_{k}");
+                    *k += 1;
+                    if !seen.contains(&cand) && !is_reserved(&cand) {
+                        *n = cand;
+                        break;
+                    }
+                }
             }
-            seen.push(n.clone());
+            seen.insert(n.clone());
         }
     }
     out
@@ -471,6 +483,28 @@ mod tests {
         let c = map_names(&names(&["x", "y", "z", "intensity", "reflectance"]));
         assert_eq!(c[3], Col::Reflectance);
         assert_eq!(c[4], Col::Extra("reflectance_2".into()));
+    }
+
+    #[test]
+    fn repeated_names_get_the_first_free_suffix() {
+        let c = map_names(&names(&["x", "y", "z", "a", "a", "a_2", "a", "a_3", "a"]));
+        let extra: Vec<&str> = c[3..]
+            .iter()
+            .map(|c| match c {
+                Col::Extra(n) => n.as_str(),
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(extra, ["a", "a_2", "a_2_2", "a_3", "a_3_2", "a_4"]);
+        // Many repeats of one name (the fuzz input's case): all unique, suffixes in order.
+        let mut many = vec!["x", "y", "z"];
+        many.extend(std::iter::repeat_n("e", 5000));
+        let c = map_names(&names(&many));
+        assert_eq!(c[3], Col::Extra("e".into()));
+        assert_eq!(c[4], Col::Extra("e_2".into()));
+        assert_eq!(c[5002], Col::Extra("e_5000".into()));
+        let unique: HashSet<String> = c.iter().map(|c| format!("{c:?}")).collect();
+        assert_eq!(unique.len(), c.len());
     }
 
     #[test]
