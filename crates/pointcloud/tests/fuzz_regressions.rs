@@ -215,6 +215,24 @@ fn cloud_txt_timeout_d39d83296aaf6fbfdfb7629e287475e634feeb94() {
     );
 }
 
+/// A LAZ file with variable-size chunks (chunk size 0) whose chunk table is empty, for 2 points:
+/// `laz` 0.12 looked the first chunk's point count up in the table (`index out of bounds: the
+/// len is 0 but the index is 0`, `sequential/decompression.rs:153`). Refused at the point data.
+#[test]
+fn cloud_laz_crash_a521e6e7363a458c07df4125bd0da53f53e0dcde() {
+    let e = regression_error(
+        "cloud_laz",
+        "crash-a521e6e7363a458c07df4125bd0da53f53e0dcde",
+        Format::Laz,
+    );
+    assert!(e.contains("byte offset 906"), "{e}");
+    assert!(
+        e.contains("a LAZ chunk table of variable-size chunks holding the header's 2 points"),
+        "{e}"
+    );
+    assert!(e.contains("found 0 chunks of 0 points"), "{e}");
+}
+
 /// A LAS 1.4 extended VLR declaring 8.4e18 bytes: `las` 0.9 sized its buffer by it (an abort).
 /// Refused at the EVLR's record length field.
 #[test]

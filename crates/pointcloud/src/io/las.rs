@@ -603,6 +603,42 @@ fn check_laszip_items(path: &Path, at: u64, desc: &[u8], record_len: u64) -> Res
     Ok(())
 }
 
+/// Checks that the chunk table of a LAZ file with variable-size chunks (chunk size 0 in the LASzip
+/// VLR) covers the header's points: `laz` 0.12 looks each new chunk's point count up in the
+/// table and indexed past its end (a panic, release builds too) when the table held fewer
+/// (fuzz cloud_laz/crash-a521…: an empty table for 2 points). The table is read with `laz`'s
+/// own reader, as the decompressor reads it; when that fails, `las` reports the file.
+fn check_laz_variable_chunks(path: &Path, raw: &RawHeader, vlr: &[u8]) -> Result<()> {
+    let Ok(lv) = laz::LazVlr::read_from(vlr) else {
+        return Ok(());
+    };
+    if !lv.uses_variable_size_chunks() || raw.count == 0 {
+        return Ok(());
+    }
+    let mut f = open_file(path)?;
+    f.seek(SeekFrom::Start(raw.offset_to_points))
+        .map_err(|e| Error::io(path, e))?;
+    let Ok(table) = guard(path, || laz::laszip::ChunkTable::read_from(&mut f, &lv))? else {
+        return Ok(());
+    };
+    let points = table
+        .as_ref()
+        .iter()
+        .fold(0u64, |a, e| a.saturating_add(e.point_count));
+    if points < raw.count {
+        return Err(Error::format(
+            path,
+            Location::Offset(raw.offset_to_points),
+            format!(
+                "a LAZ chunk table of variable-size chunks holding the header's {} points",
+                raw.count
+            ),
+            format!("{} chunks of {points} points", table.len()),
+        ));
+    }
+    Ok(())
+}
+
 /// Checks the chunk count of a LAZ file's chunk table before the `laz` crate reads it: `laz`
 /// 0.12 reserves 16 bytes per declared chunk up front (fuzz cloud_laz/crash-3705…: 2.8e9 chunks,
 /// a 45 GB allocation). Every chunk starts with its first point raw, so the point data before
@@ -883,6 +919,7 @@ impl LasReader {
                 .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
             {
                 check_laz_layers(path, flen, &raw, &v.data)?;
+                check_laz_variable_chunks(path, &raw, &v.data)?;
             }
             (Some(reader), None)
         } else {
