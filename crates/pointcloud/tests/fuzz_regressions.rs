@@ -233,6 +233,24 @@ fn cloud_laz_crash_a521e6e7363a458c07df4125bd0da53f53e0dcde() {
     assert!(e.contains("found 0 chunks of 0 points"), "{e}");
 }
 
+/// A LASzip VLR with no items whose user id is `laszip encoded\0\x80`: `las` reads user ids up
+/// to the first NUL and took it for the LASzip VLR, while the item check wanted all-zero padding
+/// and skipped it; `laz` 0.12 then panicked (`There should be at least one LazItem`). Refused at
+/// the item count, as `crash-cb1d…`.
+#[test]
+fn cloud_laz_crash_d5d1568ee7c3d29d348cadb7ca400c9c417cc41b() {
+    let e = regression_error(
+        "cloud_laz",
+        "crash-d5d1568ee7c3d29d348cadb7ca400c9c417cc41b",
+        Format::Laz,
+    );
+    assert!(e.contains("byte offset 636"), "{e}");
+    assert!(
+        e.contains("a LASzip VLR declaring at least one item"),
+        "{e}"
+    );
+}
+
 /// A LAS 1.4 extended VLR declaring 8.4e18 bytes: `las` 0.9 sized its buffer by it (an abort).
 /// Refused at the EVLR's record length field.
 #[test]

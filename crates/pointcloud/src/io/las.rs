@@ -512,9 +512,11 @@ fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
             break; // `las` reports the truncated VLR
         }
         let len = u64::from(u16::from_le_bytes([head[20], head[21]]));
-        let laszip = head[2..18].starts_with(b"laszip encoded")
-            && head[2 + 14..18].iter().all(|&c| c == 0)
-            && u16::from_le_bytes([head[18], head[19]]) == 22204;
+        // The user id as `las` reads it: up to its first NUL (fuzz cloud_laz/crash-d5d1…:
+        // `laszip encoded\0\x80` is the LASzip VLR to `las`, so it is to this check too).
+        let uid = &head[2..18];
+        let uid = &uid[..uid.iter().position(|&c| c == 0).unwrap_or(uid.len())];
+        let laszip = uid == b"laszip encoded" && u16::from_le_bytes([head[18], head[19]]) == 22204;
         let mut items = [0u8; 2];
         if laszip && len >= 34 && read_at(pos + 54 + 32, &mut items)? {
             let n_items = u64::from(u16::from_le_bytes(items));
