@@ -129,7 +129,7 @@ pub fn velodyne_calibration(data: &[u8]) {
 
 /// A cloud file of extension `ext` read chunk by chunk with the streaming reader.
 pub fn cloud(ext: &str, data: &[u8]) {
-    tolerate_laz_overflow_checks();
+    tolerate_laz_debug_checks();
     let path = scratch_file(&format!("input.{ext}"), data);
     let Ok(mut reader) = pointcloud::io::open_reader(&path, None) else {
         return;
@@ -171,7 +171,7 @@ const LAZ_DECODER_DEBUG_ASSERTS: &[(&str, u32)] = &[
 ///
 /// Corrupt arithmetic-coded data cannot be checked before decoding, so these are no findings.
 /// Any other panic still aborts (the hook libFuzzer installed runs for it).
-fn tolerate_laz_overflow_checks() {
+fn tolerate_laz_debug_checks() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
         let libfuzzer_hook = std::panic::take_hook();

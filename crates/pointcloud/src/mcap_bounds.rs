@@ -49,7 +49,6 @@ pub fn mcap_record_limit(file_len: Option<u64>) -> u64 {
 #[derive(Debug)]
 pub struct RecordScan {
     file_len: Option<u64>,
-    limit: u64,
     /// File offset of the next top-level record's opcode.
     next: u64,
     /// The head of that record collected so far (opcode, length, chunk header).
@@ -70,7 +69,6 @@ impl RecordScan {
     pub fn new(file_len: Option<u64>) -> Self {
         RecordScan {
             file_len,
-            limit: mcap_record_limit(file_len),
             next: 8,
             head: Vec::new(),
             done: false,
@@ -80,7 +78,7 @@ impl RecordScan {
 
     /// The record length limit for this file ([`mcap_record_limit`] of its length).
     pub fn limit(&self) -> u64 {
-        self.limit
+        mcap_record_limit(self.file_len)
     }
 
     /// The file's length, when known.
@@ -195,7 +193,7 @@ impl RecordScan {
                 compressed
                     .saturating_mul(MAX_MCAP_COMPRESSION_RATIO)
                     .saturating_add(4096)
-                    .min(self.limit)
+                    .min(self.limit())
             };
             if uncompressed > bound {
                 return Err((

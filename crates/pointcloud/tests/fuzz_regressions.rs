@@ -169,11 +169,11 @@ fn cloud_laz_crash_1769bd425712db7c862967f48cbcb9613dca8d68() {
 /// whole buffer`. Either way an error naming the file, and no panic leaves the reader.
 #[test]
 fn cloud_laz_crash_a99d573110faebe56679ead921bdd44ea0208ff8() {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fuzz/regressions/cloud_laz/crash-a99d573110faebe56679ead921bdd44ea0208ff8");
-    let e = read(&p, Some(Format::Laz))
-        .expect_err("corrupt Point14 data")
-        .to_string();
+    let e = regression_error(
+        "cloud_laz",
+        "crash-a99d573110faebe56679ead921bdd44ea0208ff8",
+        Format::Laz,
+    );
     assert!(e.contains("crash-a99d"), "{e}");
 }
 

@@ -49,6 +49,9 @@ const BLOCK_POINTS: usize = 1 << 16;
 const META_USER: &str = "fruitcloud";
 const META_RECORD: u16 = 1;
 const EB_USER: &str = "LASF_Spec";
+/// The LASzip VLR: user id and record id.
+const LASZIP_USER: &str = "laszip encoded";
+const LASZIP_RECORD: u16 = 22204;
 const EB_RECORD: u16 = 4;
 const EB_DESCRIPTOR_BYTES: usize = 192;
 
@@ -364,6 +367,16 @@ fn laz_item_layers(item_type: u16, size: u16) -> Option<u64> {
     }
 }
 
+/// The (type, size) of each 6-byte LASzip item record (type, size, version) in `desc`.
+fn laszip_items(desc: &[u8]) -> impl Iterator<Item = (u16, u16)> + '_ {
+    desc.chunks_exact(6).map(|it| {
+        (
+            u16::from_le_bytes([it[0], it[1]]),
+            u16::from_le_bytes([it[2], it[3]]),
+        )
+    })
+}
+
 /// Walks the layered (LASzip v3) chunks of a LAZ file before decoding: each chunk is the first
 /// point raw (`record_len` bytes), a u32 point count, one u32 size per layer and the layers.
 /// The `laz` crate allocates and zero-fills every declared layer size before reading it, so a
@@ -375,15 +388,12 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
         return Ok(()); // the las crate has refused it already
     }
     let n_items = usize::from(u16::from_le_bytes([vlr[32], vlr[33]]));
+    let Some(desc) = vlr.get(34..34 + 6 * n_items) else {
+        return Ok(());
+    };
     let mut layers = 0u64;
-    for k in 0..n_items {
-        let Some(it) = vlr.get(34 + 6 * k..40 + 6 * k) else {
-            return Ok(());
-        };
-        match laz_item_layers(
-            u16::from_le_bytes([it[0], it[1]]),
-            u16::from_le_bytes([it[2], it[3]]),
-        ) {
+    for (kind, size) in laszip_items(desc) {
+        match laz_item_layers(kind, size) {
             Some(l) => layers += l,
             None => return Ok(()), // v1/v2 items: decoded as the bytes are read
         }
@@ -516,7 +526,8 @@ fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
         // `laszip encoded\0\x80` is the LASzip VLR to `las`, so it is to this check too).
         let uid = &head[2..18];
         let uid = &uid[..uid.iter().position(|&c| c == 0).unwrap_or(uid.len())];
-        let laszip = uid == b"laszip encoded" && u16::from_le_bytes([head[18], head[19]]) == 22204;
+        let laszip = uid == LASZIP_USER.as_bytes()
+            && u16::from_le_bytes([head[18], head[19]]) == LASZIP_RECORD;
         let mut items = [0u8; 2];
         if laszip && len >= 34 && read_at(pos + 54 + 32, &mut items)? {
             let n_items = u64::from(u16::from_le_bytes(items));
@@ -537,9 +548,8 @@ fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
             if read_at(pos + 54, &mut compressor)? && read_at(pos + 54 + 34, &mut desc)? {
                 check_laszip_items(path, pos + 54 + 34, &desc, raw.record_len)?;
                 let compressor = u16::from_le_bytes(compressor);
-                let layered = desc
-                    .chunks_exact(6)
-                    .any(|it| (10..=14).contains(&u16::from_le_bytes([it[0], it[1]])));
+                let layered =
+                    laszip_items(&desc).any(|(kind, size)| laz_item_layers(kind, size).is_some());
                 if layered && !matches!(compressor, 2 | 3) {
                     return Err(err(
                         pos + 54,
@@ -563,11 +573,7 @@ fn check_vlrs(path: &Path, flen: u64, b: &[u8], raw: &RawHeader) -> Result<()> {
 /// items of 41 bytes for a 48-byte record).
 fn check_laszip_items(path: &Path, at: u64, desc: &[u8], record_len: u64) -> Result<()> {
     let mut sum = 0u64;
-    for (k, it) in desc.chunks_exact(6).enumerate() {
-        let (kind, size) = (
-            u16::from_le_bytes([it[0], it[1]]),
-            u16::from_le_bytes([it[2], it[3]]),
-        );
+    for (k, (kind, size)) in laszip_items(desc).enumerate() {
         // LASzip item types: 0 Byte, 6 Point10, 7 GpsTime11, 8 Rgb12, 9 Wavepacket13,
         // 10 Point14, 11 Rgb14, 12 RgbNir14, 13 Wavepacket14, 14 Byte14.
         let fixed = match kind {
@@ -918,7 +924,7 @@ impl LasReader {
         let (reader, raw_src) = if raw.compressed {
             if let Some(v) = header
                 .all_vlrs()
-                .find(|v| v.user_id == "laszip encoded" && v.record_id == 22204)
+                .find(|v| v.user_id == LASZIP_USER && v.record_id == LASZIP_RECORD)
             {
                 check_laz_layers(path, flen, &raw, &v.data)?;
                 check_laz_variable_chunks(path, &raw, &v.data)?;
