@@ -294,3 +294,21 @@ fn cloud_laz_oom_45b3fb1c26cdcc54d859880950a93fa97b039ba0() {
         "{e}"
     );
 }
+
+/// A layered LAZ file of 5 points with a fixed chunk size of 1 whose first chunk stores a count of
+/// 5: `laz` 0.12 ignores that count and starts a chunk per point, so the layer walk, which
+/// counted by it, stopped after the first chunk while `laz` zero-filled a 4 GiB layer of a later
+/// one (out of memory; a release `fruitcloud convert` peaked at 4.1 GB). The walk now counts
+/// chunks as `laz` does and refuses the chunk whose layers run past the file.
+#[test]
+fn cloud_laz_oom_173be5d77767a9088f2d9799f4ccabd205fe8b6b() {
+    let e = regression_error(
+        "cloud_laz",
+        "oom-173be5d77767a9088f2d9799f4ccabd205fe8b6b",
+        Format::Laz,
+    );
+    assert!(
+        e.contains("byte offset 2007") && e.contains("the head of LAZ chunk 1"),
+        "{e}"
+    );
+}

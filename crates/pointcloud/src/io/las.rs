@@ -377,11 +377,60 @@ fn laszip_items(desc: &[u8]) -> impl Iterator<Item = (u16, u16)> + '_ {
     })
 }
 
+/// How many points `laz` 0.12 decodes from each chunk of a layered LAZ file. It does not use the
+/// count stored in the chunk: a fixed chunk size holds that many points; variable-size chunks
+/// hold their chunk-table entry's count, and without a readable table (or past a zero entry)
+/// the first chunk never ends.
+enum LazChunkPoints {
+    Fixed(u64),
+    Table(Vec<u64>),
+    FirstOnly,
+}
+
+impl LazChunkPoints {
+    fn read(path: &Path, raw: &RawHeader, vlr: &[u8]) -> Result<Self> {
+        let Ok(lv) = laz::LazVlr::read_from(vlr) else {
+            return Ok(Self::FirstOnly);
+        };
+        if !lv.uses_variable_size_chunks() {
+            return Ok(Self::Fixed(u64::from(lv.chunk_size())));
+        }
+        let mut f = open_file(path)?;
+        f.seek(SeekFrom::Start(raw.offset_to_points))
+            .map_err(|e| Error::io(path, e))?;
+        Ok(
+            match guard(path, || laz::laszip::ChunkTable::read_from(&mut f, &lv))? {
+                Ok(t) => Self::Table(t.as_ref().iter().map(|e| e.point_count).collect()),
+                Err(_) => Self::FirstOnly,
+            },
+        )
+    }
+
+    /// Points in chunk `k`; `None` when `laz` reads no chunk `k`.
+    fn of(&self, k: u64) -> Option<u64> {
+        match self {
+            Self::Fixed(c) => Some(*c),
+            Self::Table(t) => {
+                let k = usize::try_from(k).ok()?;
+                if t[..k.min(t.len())].contains(&0) {
+                    None
+                } else {
+                    t.get(k).map(|&n| if n == 0 { u64::MAX } else { n })
+                }
+            }
+            Self::FirstOnly => (k == 0).then_some(u64::MAX),
+        }
+    }
+}
+
 /// Walks the layered (LASzip v3) chunks of a LAZ file before decoding: each chunk is the first
 /// point raw (`record_len` bytes), a u32 point count, one u32 size per layer and the layers.
 /// The `laz` crate allocates and zero-fills every declared layer size before reading it, so a
 /// hostile size (up to 4 GiB per layer) costs seconds and gigabytes; here every chunk's layers
-/// must fit in the bytes before the chunk table (or the end of the file).
+/// must fit in the bytes before the chunk table (or the end of the file). The chunks walked are
+/// the ones `laz` reads, counted as it counts them ([`LazChunkPoints`]), not by the count stored
+/// in each chunk (fuzz cloud_laz/oom-173b…: chunk size 1 and 5 points, the first chunk claiming
+/// all 5, so the walk stopped there while `laz` zero-filled a 4 GiB layer of the third).
 fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Result<()> {
     let err = |off: u64, e: String, f: String| Error::format(path, Location::Offset(off), e, f);
     if vlr.len() < 34 {
@@ -413,10 +462,14 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
     } else {
         flen
     };
+    let per_chunk = LazChunkPoints::read(path, raw, vlr)?;
     let head = raw.record_len + 4 + 4 * layers;
     let (mut pos, mut points, mut chunk) = (start + 8, 0u64, 0u64);
     let mut buf = vec![0u8; (4 + 4 * layers) as usize];
-    while points < raw.count && pos < end {
+    while points < raw.count {
+        let Some(in_chunk) = per_chunk.of(chunk) else {
+            break;
+        };
         if pos + head > end {
             return Err(err(
                 pos,
@@ -429,7 +482,6 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
         f.seek(SeekFrom::Start(pos + raw.record_len))
             .map_err(|e| Error::io(path, e))?;
         f.read_exact(&mut buf).map_err(|e| Error::io(path, e))?;
-        let n = u64::from(u32::from_le_bytes(buf[..4].try_into().expect("4 bytes")));
         let sizes: u64 = buf[4..]
             .chunks_exact(4)
             .map(|b| u64::from(u32::from_le_bytes(b.try_into().expect("4 bytes"))))
@@ -468,7 +520,7 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
             }
             layer += size;
         }
-        points += n.max(1);
+        points = points.saturating_add(in_chunk.max(1));
         pos += head + sizes;
         chunk += 1;
     }
