@@ -518,16 +518,12 @@ fn fuzz_cloud_laz_timeout_cd7d3c582925c155fda99b4643bdc77179a56c0a() {
 /// points made `laz` zero-fill a 4 GiB layer of a later chunk (4.1 GB peak, 1.9 s).
 #[test]
 fn fuzz_cloud_laz_oom_173be5d77767a9088f2d9799f4ccabd205fe8b6b() {
-    let d = tempfile::tempdir().unwrap();
-    let p = d.path().join("oom.laz");
-    std::fs::write(
-        &p,
-        fuzz_input("cloud_laz", "oom-173be5d77767a9088f2d9799f4ccabd205fe8b6b"),
-    )
-    .unwrap();
-    let o = fc(&["convert", s(&p), s(&d.path().join("out.ply"))]);
-    o.fails_with(&["oom.laz, byte offset 2007", "the head of LAZ chunk 1"]);
-    only_files(d.path(), &["oom.laz"]);
+    convert_fails(
+        "oom.laz",
+        &fuzz_input("cloud_laz", "oom-173be5d77767a9088f2d9799f4ccabd205fe8b6b"),
+        "out.ply",
+        &["oom.laz, byte offset 2007", "the head of LAZ chunk 1"],
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
