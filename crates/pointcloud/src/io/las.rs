@@ -400,24 +400,27 @@ impl LazChunkPoints {
             .map_err(|e| Error::io(path, e))?;
         Ok(
             match guard(path, || laz::laszip::ChunkTable::read_from(&mut f, &lv))? {
-                Ok(t) => Self::Table(t.as_ref().iter().map(|e| e.point_count).collect()),
+                Ok(t) => Self::table(t.as_ref().iter().map(|e| e.point_count).collect()),
                 Err(_) => Self::FirstOnly,
             },
         )
+    }
+
+    /// Variable-size chunks of the chunk table's counts. A zero entry is a chunk `laz` never
+    /// leaves (it ends a chunk when its count is reached): the table ends there.
+    fn table(mut counts: Vec<u64>) -> Self {
+        if let Some(z) = counts.iter().position(|&n| n == 0) {
+            counts.truncate(z + 1);
+            counts[z] = u64::MAX;
+        }
+        Self::Table(counts)
     }
 
     /// Points in chunk `k`; `None` when `laz` reads no chunk `k`.
     fn of(&self, k: u64) -> Option<u64> {
         match self {
             Self::Fixed(c) => Some(*c),
-            Self::Table(t) => {
-                let k = usize::try_from(k).ok()?;
-                if t[..k.min(t.len())].contains(&0) {
-                    None
-                } else {
-                    t.get(k).map(|&n| if n == 0 { u64::MAX } else { n })
-                }
-            }
+            Self::Table(t) => t.get(usize::try_from(k).ok()?).copied(),
             Self::FirstOnly => (k == 0).then_some(u64::MAX),
         }
     }
@@ -1736,6 +1739,17 @@ impl CloudWriter for LasWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn laz_chunks_are_counted_as_laz_counts_them() {
+        let fixed = LazChunkPoints::Fixed(1);
+        assert_eq!((fixed.of(0), fixed.of(4)), (Some(1), Some(1)));
+        let t = LazChunkPoints::table(vec![3, 2, 0, 7]);
+        let got: Vec<_> = (0..5).map(|k| t.of(k)).collect();
+        assert_eq!(got, [Some(3), Some(2), Some(u64::MAX), None, None]);
+        let first = LazChunkPoints::FirstOnly;
+        assert_eq!((first.of(0), first.of(1)), (Some(u64::MAX), None));
+    }
 
     #[test]
     fn wkt_and_epsg_name_utm_frames() {
