@@ -312,3 +312,21 @@ fn cloud_laz_oom_173be5d77767a9088f2d9799f4ccabd205fe8b6b() {
         "{e}"
     );
 }
+
+/// A LAZ chunk table whose arithmetic-coded entries start with the code value FF FF FF FF: `laz`
+/// 0.12's symbol decoder then indexed past its table while the las reader opened the file
+/// (`index out of bounds` in `decoders.rs:171`, release builds too; the panic guard caught it).
+/// Refused at the table's first code bytes, before `las` opens the file.
+#[test]
+fn cloud_laz_crash_1c0b4d22aa6c1bd0281bbbdb0b3503fa4e1c1c19() {
+    let e = regression_error(
+        "cloud_laz",
+        "crash-1c0b4d22aa6c1bd0281bbbdb0b3503fa4e1c1c19",
+        Format::Laz,
+    );
+    assert!(
+        e.contains("byte offset 3419")
+            && e.contains("LAZ chunk table entries starting with an arithmetic code value"),
+        "{e}"
+    );
+}

@@ -749,6 +749,23 @@ fn check_laz_chunk_table(path: &Path, flen: u64, raw: &RawHeader) -> Result<()> 
             format!("{chunks} chunks"),
         ));
     }
+    // The entries are arithmetic-coded after the version and count: the decoder's first 4 bytes
+    // (its code value) must lie below FF FF FF FF, as for the layers of [`check_laz_layers`]
+    // (fuzz cloud_laz/crash-1c0b…: `index out of bounds` in `laz` 0.12's `decoders.rs`).
+    let mut init = [0u8; 4];
+    if chunks > 0 && table.checked_add(12).is_some_and(|e| e <= flen) {
+        f.seek(SeekFrom::Start(table + 8))
+            .and_then(|_| f.read_exact(&mut init))
+            .map_err(|e| Error::io(path, e))?;
+        if init == [0xff; 4] {
+            return Err(Error::format(
+                path,
+                Location::Offset(table + 8),
+                "LAZ chunk table entries starting with an arithmetic code value below FF FF FF FF",
+                "FF FF FF FF (no LASzip encoder writes it; a corrupt chunk table)",
+            ));
+        }
+    }
     Ok(())
 }
 
