@@ -433,7 +433,7 @@ impl LazChunkPoints {
 /// must fit in the bytes before the chunk table (or the end of the file). The chunks walked are
 /// the ones `laz` reads, counted as it counts them ([`LazChunkPoints`]), not by the count stored
 /// in each chunk (fuzz cloud_laz/oom-173b…: chunk size 1 and 5 points, the first chunk claiming
-/// all 5, so the walk stopped there while `laz` zero-filled a 4 GiB layer of the third).
+/// all 5, so the walk stopped there while `laz` zero-filled a 4 GiB layer of a later one).
 fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Result<()> {
     let err = |off: u64, e: String, f: String| Error::format(path, Location::Offset(off), e, f);
     if vlr.len() < 34 {
