@@ -388,22 +388,16 @@ enum LazChunkPoints {
 }
 
 impl LazChunkPoints {
-    fn read(path: &Path, raw: &RawHeader, vlr: &[u8]) -> Result<Self> {
-        let Ok(lv) = laz::LazVlr::read_from(vlr) else {
-            return Ok(Self::FirstOnly);
-        };
-        if !lv.uses_variable_size_chunks() {
-            return Ok(Self::Fixed(u64::from(lv.chunk_size())));
+    /// From the LASzip VLR as `laz` reads it and, for variable-size chunks, the chunk table's
+    /// counts ([`laz_chunk_table_counts`]).
+    fn new(lv: Option<&laz::LazVlr>, table: Option<&[u64]>) -> Self {
+        match (lv, table) {
+            (Some(lv), _) if !lv.uses_variable_size_chunks() => {
+                Self::Fixed(u64::from(lv.chunk_size()))
+            }
+            (Some(_), Some(t)) => Self::table(t.to_vec()),
+            _ => Self::FirstOnly,
         }
-        let mut f = open_file(path)?;
-        f.seek(SeekFrom::Start(raw.offset_to_points))
-            .map_err(|e| Error::io(path, e))?;
-        Ok(
-            match guard(path, || laz::laszip::ChunkTable::read_from(&mut f, &lv))? {
-                Ok(t) => Self::table(t.as_ref().iter().map(|e| e.point_count).collect()),
-                Err(_) => Self::FirstOnly,
-            },
-        )
     }
 
     /// Variable-size chunks of the chunk table's counts. A zero entry is a chunk `laz` never
@@ -434,7 +428,13 @@ impl LazChunkPoints {
 /// the ones `laz` reads, counted as it counts them ([`LazChunkPoints`]), not by the count stored
 /// in each chunk (fuzz cloud_laz/oom-173b…: chunk size 1 and 5 points, the first chunk claiming
 /// all 5, so the walk stopped there while `laz` zero-filled a 4 GiB layer of a later one).
-fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Result<()> {
+fn check_laz_layers(
+    path: &Path,
+    flen: u64,
+    raw: &RawHeader,
+    vlr: &[u8],
+    per_chunk: &LazChunkPoints,
+) -> Result<()> {
     let err = |off: u64, e: String, f: String| Error::format(path, Location::Offset(off), e, f);
     if vlr.len() < 34 {
         return Ok(()); // the las crate has refused it already
@@ -465,7 +465,6 @@ fn check_laz_layers(path: &Path, flen: u64, raw: &RawHeader, vlr: &[u8]) -> Resu
     } else {
         flen
     };
-    let per_chunk = LazChunkPoints::read(path, raw, vlr)?;
     let head = raw.record_len + 4 + 4 * layers;
     let (mut pos, mut points, mut chunk) = (start + 8, 0u64, 0u64);
     let mut buf = vec![0u8; (4 + 4 * layers) as usize];
@@ -666,28 +665,37 @@ fn check_laszip_items(path: &Path, at: u64, desc: &[u8], record_len: u64) -> Res
     Ok(())
 }
 
-/// Checks that the chunk table of a LAZ file with variable-size chunks (chunk size 0 in the LASzip
-/// VLR) covers the header's points: `laz` 0.12 looks each new chunk's point count up in the
-/// table and indexed past its end (a panic, release builds too) when the table held fewer
-/// (fuzz cloud_laz/crash-a521…: an empty table for 2 points). The table is read with `laz`'s
-/// own reader, as the decompressor reads it; when that fails, `las` reports the file.
-fn check_laz_variable_chunks(path: &Path, raw: &RawHeader, vlr: &[u8]) -> Result<()> {
-    let Ok(lv) = laz::LazVlr::read_from(vlr) else {
-        return Ok(());
+/// The point count of each entry of the chunk table of a LAZ file with variable-size chunks (chunk
+/// size 0 in the LASzip VLR), read with `laz`'s own reader as its decompressor reads it. `None`
+/// for fixed-size chunks, an empty cloud, or a table `laz` cannot read (then `las` reports the
+/// file).
+fn laz_chunk_table_counts(
+    path: &Path,
+    raw: &RawHeader,
+    lv: Option<&laz::LazVlr>,
+) -> Result<Option<Vec<u64>>> {
+    let Some(lv) = lv.filter(|lv| lv.uses_variable_size_chunks() && raw.count > 0) else {
+        return Ok(None);
     };
-    if !lv.uses_variable_size_chunks() || raw.count == 0 {
-        return Ok(());
-    }
     let mut f = open_file(path)?;
     f.seek(SeekFrom::Start(raw.offset_to_points))
         .map_err(|e| Error::io(path, e))?;
-    let Ok(table) = guard(path, || laz::laszip::ChunkTable::read_from(&mut f, &lv))? else {
+    Ok(
+        guard(path, || laz::laszip::ChunkTable::read_from(&mut f, lv))?
+            .ok()
+            .map(|t| t.as_ref().iter().map(|e| e.point_count).collect()),
+    )
+}
+
+/// Checks that the chunk table of a LAZ file with variable-size chunks covers the header's points
+/// (`table`: [`laz_chunk_table_counts`]): `laz` 0.12 looks each new chunk's point count up in the
+/// table and indexed past its end (a panic, release builds too) when the table held fewer
+/// (fuzz cloud_laz/crash-a521…: an empty table for 2 points).
+fn check_laz_variable_chunks(path: &Path, raw: &RawHeader, table: Option<&[u64]>) -> Result<()> {
+    let Some(table) = table else {
         return Ok(());
     };
-    let points = table
-        .as_ref()
-        .iter()
-        .fold(0u64, |a, e| a.saturating_add(e.point_count));
+    let points = table.iter().fold(0u64, |a, &n| a.saturating_add(n));
     if points < raw.count {
         return Err(Error::format(
             path,
@@ -998,8 +1006,11 @@ impl LasReader {
                 .all_vlrs()
                 .find(|v| v.user_id == LASZIP_USER && v.record_id == LASZIP_RECORD)
             {
-                check_laz_layers(path, flen, &raw, &v.data)?;
-                check_laz_variable_chunks(path, &raw, &v.data)?;
+                let lv = laz::LazVlr::read_from(v.data.as_slice()).ok();
+                let table = laz_chunk_table_counts(path, &raw, lv.as_ref())?;
+                let per_chunk = LazChunkPoints::new(lv.as_ref(), table.as_deref());
+                check_laz_layers(path, flen, &raw, &v.data, &per_chunk)?;
+                check_laz_variable_chunks(path, &raw, table.as_deref())?;
             }
             (Some(reader), None)
         } else {
