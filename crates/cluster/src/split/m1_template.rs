@@ -83,7 +83,7 @@ pub fn count_maxima(points: &[[f64; 3]], reflectance: &[f32], cfg: &M1Config) ->
                 }
             })
             .collect();
-        let img = rasterise(&uv, reflectance, cfg);
+        let img = rasterise(&uv, reflectance, cfg, zero_margin(cfg.window));
         let mut sm = convolve(&img, &kernel);
         let top = sm.v.iter().copied().fold(0.0, f64::max);
         if cfg.h_fraction > 0.0 && top > 0.0 {
@@ -113,7 +113,15 @@ fn gaussian_1d(size: usize, sigma: f64) -> Vec<f64> {
     k
 }
 
-fn rasterise(uv: &[(f64, f64)], refl: &[f32], cfg: &M1Config) -> Image {
+/// The empty margin around the occupied pixels: the smoothed image reaches `window/2` pixels
+/// beyond them on each side, and one more ring of zeros keeps the background connected, so
+/// a wider margin adds only zeros that change neither the smoothing, the reconstruction nor
+/// the maxima (`margin_does_not_change_the_counts`).
+fn zero_margin(window: usize) -> usize {
+    window / 2 + 2
+}
+
+fn rasterise(uv: &[(f64, f64)], refl: &[f32], cfg: &M1Config, pad: usize) -> Image {
     let (mut umin, mut vmin) = (f64::INFINITY, f64::INFINITY);
     let (mut umax, mut vmax) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
     for &(u, v) in uv {
@@ -122,7 +130,6 @@ fn rasterise(uv: &[(f64, f64)], refl: &[f32], cfg: &M1Config) -> Image {
         umax = umax.max(u);
         vmax = vmax.max(v);
     }
-    let pad = cfg.window;
     let side = |ext: f64| (((ext / cfg.pixel).floor() as usize) + 1).min(cfg.max_side) + 2 * pad;
     let w = side(umax - umin);
     let h = side(vmax - vmin);
@@ -144,80 +151,147 @@ fn rasterise(uv: &[(f64, f64)], refl: &[f32], cfg: &M1Config) -> Image {
 }
 
 /// Separable "same" convolution with zero padding; for an even window the centre is at
-/// `size/2` (MATLAB `conv2(…, 'same')`).
+/// `size/2` (MATLAB `conv2(…, 'same')`). Each output sums its in-image taps in ascending kernel
+/// order (the zero padding adds nothing), so the result does not depend on how the loops are
+/// arranged: the vertical pass runs row by row over whole rows (contiguous, vectorisable), and
+/// empty rows are skipped.
 fn convolve(img: &Image, k: &[f64]) -> Image {
     let (w, h) = (img.w, img.h);
     let s = k.len();
     let off = s / 2;
+    // Taps j with 0 ≤ i + off − j < n, i.e. j ∈ [i + off + 1 − n, i + off] ∩ [0, s).
+    let taps = |i: usize, n: usize| ((i + off + 1).saturating_sub(n), (i + off + 1).min(s));
     let mut tmp = vec![0.0; w * h];
+    let mut row_used = vec![false; h];
     for y in 0..h {
-        for x in 0..w {
+        let row = &img.v[y * w..(y + 1) * w];
+        if row.iter().all(|&v| v == 0.0) {
+            continue;
+        }
+        row_used[y] = true;
+        let out = &mut tmp[y * w..(y + 1) * w];
+        for (x, o) in out.iter_mut().enumerate() {
+            let (j0, j1) = taps(x, w);
             let mut acc = 0.0;
-            for (j, kv) in k.iter().enumerate() {
-                let xx = x as isize + off as isize - j as isize;
-                if xx >= 0 && (xx as usize) < w {
-                    acc += kv * img.v[y * w + xx as usize];
-                }
+            for (j, kv) in k.iter().enumerate().take(j1).skip(j0) {
+                acc += kv * row[x + off - j];
             }
-            tmp[y * w + x] = acc;
+            *o = acc;
         }
     }
     let mut out = vec![0.0; w * h];
     for y in 0..h {
-        for x in 0..w {
-            let mut acc = 0.0;
-            for (j, kv) in k.iter().enumerate() {
-                let yy = y as isize + off as isize - j as isize;
-                if yy >= 0 && (yy as usize) < h {
-                    acc += kv * tmp[yy as usize * w + x];
-                }
+        let (j0, j1) = taps(y, h);
+        let o = &mut out[y * w..(y + 1) * w];
+        for (j, &kv) in k.iter().enumerate().take(j1).skip(j0) {
+            let yy = y + off - j;
+            if !row_used[yy] {
+                // A zero row adds +0.0 to every sum: skipping it leaves the bits unchanged
+                // (the sums are never −0.0: the image is non-negative).
+                continue;
             }
-            out[y * w + x] = acc;
+            let src = &tmp[yy * w..(yy + 1) * w];
+            for (a, &t) in o.iter_mut().zip(src) {
+                *a += kv * t;
+            }
         }
     }
     Image { w, h, v: out }
 }
 
-/// `imhmax`: morphological reconstruction by dilation of `img − h` under `img` (Vincent's
-/// sequential raster / anti-raster passes, repeated until stable).
+/// `imhmax`: morphological reconstruction by dilation of `img − h` under `img`, by Vincent's
+/// hybrid algorithm (1993): one raster pass over the causal neighbours, one anti-raster pass over
+/// the anti-causal ones that queues the pixels that can still raise a neighbour, then a FIFO
+/// propagation. The reconstruction is unique and uses only min and max of the input values, so
+/// the result is exactly that of iterating full 8-neighbour passes to stability.
 fn h_maxima_transform(img: &Image, h: f64) -> Image {
     let (w, hgt) = (img.w, img.h);
-    let mut m: Vec<f64> = img.v.iter().map(|v| v - h).collect();
-    loop {
-        let mut changed = false;
-        for pass in 0..2 {
-            let order: Box<dyn Iterator<Item = usize>> = if pass == 0 {
-                Box::new(0..w * hgt)
-            } else {
-                Box::new((0..w * hgt).rev())
-            };
-            for p in order {
-                let (x, y) = ((p % w) as isize, (p / w) as isize);
-                let mut best = m[p];
-                for (dx, dy) in [
-                    (-1, -1),
-                    (0, -1),
-                    (1, -1),
-                    (-1, 0),
-                    (1, 0),
-                    (-1, 1),
-                    (0, 1),
-                    (1, 1),
-                ] {
-                    let (xx, yy) = (x + dx, y + dy);
-                    if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < hgt {
-                        best = best.max(m[yy as usize * w + xx as usize]);
-                    }
+    let mask = &img.v;
+    let mut m: Vec<f64> = mask.iter().map(|v| v - h).collect();
+    if w == 0 || hgt == 0 {
+        return Image { w, h: hgt, v: m };
+    }
+    let idx = |x: usize, y: usize| y * w + x;
+    // Raster pass: neighbours above and to the left.
+    for y in 0..hgt {
+        for x in 0..w {
+            let p = idx(x, y);
+            let mut best = m[p];
+            if x > 0 {
+                best = best.max(m[p - 1]);
+            }
+            if y > 0 {
+                let up = p - w;
+                best = best.max(m[up]);
+                if x > 0 {
+                    best = best.max(m[up - 1]);
                 }
-                let v = best.min(img.v[p]);
-                if v > m[p] {
-                    m[p] = v;
-                    changed = true;
+                if x + 1 < w {
+                    best = best.max(m[up + 1]);
                 }
             }
+            m[p] = best.min(mask[p]);
         }
-        if !changed {
-            break;
+    }
+    // Anti-raster pass: neighbours below and to the right; queue p when it can raise one of them.
+    let mut queue = std::collections::VecDeque::new();
+    let below = |x: usize, y: usize, out: &mut [usize; 4]| -> usize {
+        let mut n = 0;
+        if x + 1 < w {
+            out[n] = idx(x + 1, y);
+            n += 1;
+        }
+        if y + 1 < hgt {
+            if x > 0 {
+                out[n] = idx(x - 1, y + 1);
+                n += 1;
+            }
+            out[n] = idx(x, y + 1);
+            n += 1;
+            if x + 1 < w {
+                out[n] = idx(x + 1, y + 1);
+                n += 1;
+            }
+        }
+        n
+    };
+    let mut nb = [0usize; 4];
+    for y in (0..hgt).rev() {
+        for x in (0..w).rev() {
+            let p = idx(x, y);
+            let n = below(x, y, &mut nb);
+            let mut best = m[p];
+            for &q in &nb[..n] {
+                best = best.max(m[q]);
+            }
+            m[p] = best.min(mask[p]);
+            if nb[..n].iter().any(|&q| m[q] < m[p] && m[q] < mask[q]) {
+                queue.push_back(p);
+            }
+        }
+    }
+    // Propagation.
+    while let Some(p) = queue.pop_front() {
+        let (x, y) = (p % w, p / w);
+        for (dx, dy) in [
+            (-1isize, -1isize),
+            (0, -1),
+            (1, -1),
+            (-1, 0),
+            (1, 0),
+            (-1, 1),
+            (0, 1),
+            (1, 1),
+        ] {
+            let (xx, yy) = (x as isize + dx, y as isize + dy);
+            if xx < 0 || yy < 0 || xx as usize >= w || yy as usize >= hgt {
+                continue;
+            }
+            let q = idx(xx as usize, yy as usize);
+            if m[q] < m[p] && mask[q] != m[q] {
+                m[q] = m[p].min(mask[q]);
+                queue.push_back(q);
+            }
         }
     }
     Image { w, h: hgt, v: m }
@@ -292,5 +366,194 @@ mod tests {
         shell([0.085, 0.0, 0.0], 0.04, 1600, &mut two);
         let r2 = vec![66.0f32; two.len()];
         assert_eq!(count_maxima(&two, &r2, &M1Config::default()).1, 2);
+    }
+
+    /// The straightforward forms the fast ones replace: per-tap bounds checks, and full
+    /// 8-neighbour raster / anti-raster passes repeated until stable.
+    fn convolve_reference(img: &Image, k: &[f64]) -> Image {
+        let (w, h) = (img.w, img.h);
+        let off = k.len() / 2;
+        let pass = |src: &[f64], horizontal: bool| -> Vec<f64> {
+            let mut out = vec![0.0; w * h];
+            for y in 0..h {
+                for x in 0..w {
+                    let mut acc = 0.0;
+                    for (j, kv) in k.iter().enumerate() {
+                        let (xx, yy) = if horizontal {
+                            (x as isize + off as isize - j as isize, y as isize)
+                        } else {
+                            (x as isize, y as isize + off as isize - j as isize)
+                        };
+                        if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < h {
+                            acc += kv * src[yy as usize * w + xx as usize];
+                        }
+                    }
+                    out[y * w + x] = acc;
+                }
+            }
+            out
+        };
+        let tmp = pass(&img.v, true);
+        Image {
+            w,
+            h,
+            v: pass(&tmp, false),
+        }
+    }
+
+    fn h_maxima_reference(img: &Image, h: f64) -> Image {
+        let (w, hgt) = (img.w, img.h);
+        let mut m: Vec<f64> = img.v.iter().map(|v| v - h).collect();
+        loop {
+            let mut changed = false;
+            for pass in 0..2 {
+                let order: Vec<usize> = if pass == 0 {
+                    (0..w * hgt).collect()
+                } else {
+                    (0..w * hgt).rev().collect()
+                };
+                for p in order {
+                    let (x, y) = ((p % w) as isize, (p / w) as isize);
+                    let mut best = m[p];
+                    for dy in -1..=1isize {
+                        for dx in -1..=1isize {
+                            let (xx, yy) = (x + dx, y + dy);
+                            if xx >= 0 && yy >= 0 && (xx as usize) < w && (yy as usize) < hgt {
+                                best = best.max(m[yy as usize * w + xx as usize]);
+                            }
+                        }
+                    }
+                    let v = best.min(img.v[p]);
+                    if v > m[p] {
+                        m[p] = v;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                break;
+            }
+        }
+        Image { w, h: hgt, v: m }
+    }
+
+    /// Sparse images of quantised reflectances (so plateaus and ties occur), with empty rows.
+    fn random_image(seed: u64, w: usize, h: usize) -> Image {
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut next = move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        };
+        let v = (0..w * h)
+            .map(|i| {
+                let r = next();
+                if (i / w) % 7 == 3 || r % 3 != 0 {
+                    0.0
+                } else {
+                    f64::from(40 + (r >> 8) as u32 % 8 * 5)
+                }
+            })
+            .collect();
+        Image { w, h, v }
+    }
+
+    /// K of each plane with a given margin (the body of [`count_maxima`] on one plane).
+    fn plane_counts(points: &[[f64; 3]], refl: &[f32], cfg: &M1Config, pad: usize) -> [u32; 3] {
+        let k = gaussian_1d(cfg.window, cfg.sigma);
+        let mut out = [0; 3];
+        for (plane, c) in out.iter_mut().enumerate() {
+            let uv: Vec<(f64, f64)> = points
+                .iter()
+                .map(|p| match plane {
+                    0 => (p[0], p[2]),
+                    1 => (p[1], p[2]),
+                    _ => (p[0], p[1]),
+                })
+                .collect();
+            let img = rasterise(&uv, refl, cfg, pad);
+            let mut sm = convolve(&img, &k);
+            let top = sm.v.iter().copied().fold(0.0, f64::max);
+            sm = h_maxima_transform(&sm, cfg.h_fraction * top);
+            *c = regional_maxima(&sm);
+        }
+        out
+    }
+
+    #[test]
+    fn margin_does_not_change_the_counts() {
+        let mut seed = 7u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..40 {
+            let cfg = M1Config {
+                window: [20, 21, 8, 3][case % 4],
+                h_fraction: [0.05, 0.0, 0.2, 0.01][case / 10],
+                ..M1Config::default()
+            };
+            let n = 50 + (next() * 1500.0) as usize;
+            let (ext, blobs) = (0.02 + next() * 0.3, 1 + (next() * 4.0) as usize);
+            let mut pts = Vec::new();
+            let mut refl = Vec::new();
+            for i in 0..n {
+                let b = (i % blobs) as f64 * ext / blobs as f64;
+                pts.push([b + next() * 0.05, next() * ext, next() * 0.06]);
+                refl.push((40.0 + (next() * 8.0).floor() * 5.0) as f32);
+            }
+            let wide = plane_counts(&pts, &refl, &cfg, cfg.window + 7);
+            let narrow = plane_counts(&pts, &refl, &cfg, zero_margin(cfg.window));
+            assert_eq!(wide, narrow, "case {case}");
+        }
+    }
+
+    #[test]
+    fn fast_convolution_and_reconstruction_equal_the_reference_bit_for_bit() {
+        let k = gaussian_1d(20, 3.5);
+        for (seed, (w, h)) in [
+            (1u64, (61, 61)),
+            (2, (45, 83)),
+            (3, (7, 5)),
+            (4, (1, 30)),
+            (5, (30, 1)),
+        ] {
+            let img = random_image(seed, w, h);
+            let a = convolve(&img, &k);
+            let b = convolve_reference(&img, &k);
+            assert!(
+                a.v.iter()
+                    .zip(&b.v)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+                "conv {seed}"
+            );
+            let top = a.v.iter().copied().fold(0.0, f64::max);
+            for frac in [0.0, 0.01, 0.05, 0.2] {
+                let fast = h_maxima_transform(&a, frac * top);
+                let slow = h_maxima_reference(&a, frac * top);
+                assert!(
+                    fast.v
+                        .iter()
+                        .zip(&slow.v)
+                        .all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "h-maxima {seed} {frac}"
+                );
+                assert_eq!(regional_maxima(&fast), regional_maxima(&slow));
+            }
+            // Plateaus straight from the raster (no smoothing) too.
+            let fast = h_maxima_transform(&img, 5.0);
+            let slow = h_maxima_reference(&img, 5.0);
+            assert!(
+                fast.v
+                    .iter()
+                    .zip(&slow.v)
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            );
+        }
     }
 }
