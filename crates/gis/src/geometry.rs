@@ -319,6 +319,21 @@ pub(crate) fn is_identifier(s: &str) -> bool {
 }
 
 impl Layer {
+    /// An empty layer called `name` with `fields`.
+    pub fn new(name: &str, geometry_type: GeometryType, fields: Vec<Field>) -> Self {
+        Layer {
+            name: name.into(),
+            geometry_type,
+            fields,
+            features: Vec::new(),
+        }
+    }
+
+    /// Appends a feature (checked when the layer is written).
+    pub fn push(&mut self, geometry: Geometry, values: Vec<Value>) {
+        self.features.push(Feature { geometry, values });
+    }
+
     /// Checks names, value types and geometries (see [`Layer`], [`Field`], [`Geometry`]).
     pub(crate) fn check(&self) -> Result<(), Problem> {
         let low = self.name.to_ascii_lowercase();
@@ -487,15 +502,18 @@ mod tests {
     }
 
     fn layer(features: Vec<Feature>) -> Layer {
-        Layer {
-            name: "trees".into(),
-            geometry_type: GeometryType::Polygon,
-            fields: vec![
+        let mut l = Layer::new(
+            "trees",
+            GeometryType::Polygon,
+            vec![
                 Field::new("row", FieldKind::Text),
                 Field::new("kg", FieldKind::Real),
             ],
-            features,
+        );
+        for f in features {
+            l.push(f.geometry, f.values);
         }
+        l
     }
 
     #[test]

@@ -12,6 +12,21 @@
 //! [`Field`]s and [`Feature`]s with one [`Value`] per field. Both writers are deterministic (the
 //! same layers give the same bytes) and write to a temporary file in the destination's folder
 //! that is renamed over it when complete.
+//!
+//! ```
+//! use gis::{Field, FieldKind, Geometry, GeometryType, Layer, UtmZone, Value};
+//! let zone = UtmZone { zone: 31, north: true };
+//! let mut fruit = Layer::new(
+//!     "fruit",
+//!     GeometryType::Point,
+//!     vec![Field::new("tree", FieldKind::Integer), Field::new("diameter_mm", FieldKind::Real)],
+//! );
+//! fruit.push(Geometry::Point([301_254.2, 4_615_730.8, 1.6]), vec![Value::Integer(1), Value::Real(71.5)]);
+//! let dir = tempfile::tempdir()?;
+//! gis::write_geopackage(&dir.path().join("orchard.gpkg"), zone, &[fruit.clone()])?;
+//! gis::write_geojson(&dir.path().join("fruit.geojson"), zone, &fruit)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![deny(missing_docs)]
 
 pub mod error;

@@ -136,7 +136,7 @@ fn fnv(s: &str) -> u64 {
 
 /// A "nice" length (1, 2 or 5 × 10ᵏ m) not above `target` [m].
 fn nice_length(target: f64) -> f64 {
-    if !(target > 0.0) {
+    if target.is_nan() || target <= 0.0 {
         return 1.0;
     }
     let p = 10f64.powf(target.log10().floor());

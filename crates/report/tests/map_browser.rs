@@ -37,7 +37,7 @@ fn orchard() -> (Vec<MapTree>, Vec<[f64; 2]>) {
                 polygon,
                 detections,
                 predicted: Some(f64::from(detections) * 1.3),
-                mass_kg: (t != 4).then(|| f64::from(detections) * 0.16),
+                mass_kg: (t != 4).then_some(f64::from(detections) * 0.16),
             });
         }
     }
