@@ -35,18 +35,9 @@ fn d2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     x * x + y * y + z * z
 }
 
-/// K-means of `points` into `k` clusters (k is clamped to `1..=points.len()`).
-pub fn kmeans(points: &[[f64; 3]], k: usize, seed: u64) -> KMeans {
+    /// K-means++ seeding of `k` (`1..=points.len()`) centres from `seed`.
+fn seeded(points: &[[f64; 3]], k: usize, seed: u64) -> Vec<[f64; 3]> {
     let n = points.len();
-    if n == 0 {
-        return KMeans {
-            labels: Vec::new(),
-            centroids: Vec::new(),
-            iterations: 0,
-            inertia: 0.0,
-        };
-    }
-    let k = k.clamp(1, n);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     // K-means++ seeding: first centre uniform, then proportional to D².
     let mut centroids: Vec<[f64; 3]> = Vec::with_capacity(k);
@@ -74,7 +65,44 @@ pub fn kmeans(points: &[[f64; 3]], k: usize, seed: u64) -> KMeans {
             *dm = dm.min(d2(p, &c));
         }
     }
+    centroids
+}
+
+/// K-means of `points` into `k` clusters (k is clamped to `1..=points.len()`).
+pub fn kmeans(points: &[[f64; 3]], k: usize, seed: u64) -> KMeans {
+    let n = points.len();
+    if n == 0 {
+        return KMeans {
+            labels: Vec::new(),
+            centroids: Vec::new(),
+            iterations: 0,
+            inertia: 0.0,
+        };
+    }
+    let k = k.clamp(1, n);
+    let mut centroids = seeded(points, k, seed);
     let mut labels = vec![u32::MAX; n];
+    // K ≤ 4 (the splits of the pipeline): the same Lloyd loop on fixed-size arrays (unrolled
+    // assignment, no heap in the loop); the arithmetic and its order are those of the general
+    // loop, so the results are identical.
+    let (iterations, inertia) = match k {
+        1 => lloyd_fixed::<1>(points, &mut centroids, &mut labels),
+        2 => lloyd_fixed::<2>(points, &mut centroids, &mut labels),
+        3 => lloyd_fixed::<3>(points, &mut centroids, &mut labels),
+        4 => lloyd_fixed::<4>(points, &mut centroids, &mut labels),
+        _ => lloyd(points, &mut centroids, &mut labels),
+    };
+    KMeans {
+        labels,
+        centroids,
+        iterations,
+        inertia,
+    }
+}
+
+/// Lloyd iterations from `centroids` (any K); returns the iterations run and the inertia.
+fn lloyd(points: &[[f64; 3]], centroids: &mut [[f64; 3]], labels: &mut [u32]) -> (usize, f64) {
+    let k = centroids.len();
     let mut iterations = 0;
     let mut sums = vec![[0.0f64; 3]; k];
     let mut counts = vec![0usize; k];
@@ -117,12 +145,55 @@ pub fn kmeans(points: &[[f64; 3]], k: usize, seed: u64) -> KMeans {
             }
         }
     };
-    KMeans {
-        labels,
-        centroids,
-        iterations,
-        inertia,
-    }
+    (iterations, inertia)
+}
+
+/// [`lloyd`] for `K == centroids.len()` known at compile time.
+fn lloyd_fixed<const K: usize>(
+    points: &[[f64; 3]],
+    centroids: &mut [[f64; 3]],
+    labels: &mut [u32],
+) -> (usize, f64) {
+    let mut cen = [[0.0f64; 3]; K];
+    cen.copy_from_slice(centroids);
+    let mut iterations = 0;
+    let inertia = loop {
+        iterations += 1;
+        let mut changed = false;
+        let mut inertia = 0.0;
+        let mut sums = [[0.0f64; 3]; K];
+        let mut counts = [0usize; K];
+        for (l, p) in labels.iter_mut().zip(points) {
+            let mut best = 0usize;
+            let mut bd = d2(p, &cen[0]);
+            for (j, c) in cen.iter().enumerate().skip(1) {
+                let d = d2(p, c);
+                if d < bd {
+                    bd = d;
+                    best = j;
+                }
+            }
+            inertia += bd;
+            changed |= *l != best as u32;
+            *l = best as u32;
+            let s = &mut sums[best];
+            s[0] += p[0];
+            s[1] += p[1];
+            s[2] += p[2];
+            counts[best] += 1;
+        }
+        if !changed || iterations >= MAX_ITER {
+            break inertia;
+        }
+        for j in 0..K {
+            if counts[j] > 0 {
+                let c = counts[j] as f64;
+                cen[j] = [sums[j][0] / c, sums[j][1] / c, sums[j][2] / c];
+            }
+        }
+    };
+    centroids.copy_from_slice(&cen);
+    (iterations, inertia)
 }
 
 #[cfg(test)]
@@ -147,5 +218,35 @@ mod tests {
         assert_ne!(a.labels[0], a.labels[1]);
         assert_eq!(kmeans(&pts[..1], 3, 0).centroids.len(), 1);
         assert!(kmeans(&[], 2, 0).labels.is_empty());
+    }
+
+    #[test]
+    fn fixed_k_loops_match_the_general_loop() {
+        // Points in three blobs with a deterministic jitter; every K of the fixed loops gives
+        // the labels, centroids, iterations and inertia of the general loop, bit for bit.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let pts: Vec<[f64; 3]> = (0..600)
+            .map(|i| {
+                let c = (i % 3) as f64 * 0.08;
+                [
+                    c + rng.random::<f64>() * 0.05,
+                    rng.random::<f64>() * 0.05,
+                    c * 0.5 + rng.random::<f64>() * 0.05,
+                ]
+            })
+            .collect();
+        for k in 1..=4 {
+            for seed in 0..5 {
+                let fast = kmeans(&pts, k, seed);
+                // The general loop from the same seeding.
+                let mut cen = seeded(&pts, k, seed);
+                let mut labels = vec![u32::MAX; pts.len()];
+                let (it, inertia) = lloyd(&pts, &mut cen, &mut labels);
+                assert_eq!(fast.labels, labels, "k {k} seed {seed}");
+                assert_eq!(fast.centroids, cen);
+                assert_eq!(fast.iterations, it);
+                assert_eq!(fast.inertia.to_bits(), inertia.to_bits());
+            }
+        }
     }
 }

@@ -302,72 +302,46 @@ pub fn georeference_to_file(
         .map(|i| dir.join(tree_file_name(i + 1, &tag, &ext)))
         .collect();
     progress("georeferencing and writing");
-    let mut w = Writers {
-        row: None,
-        trees: Vec::new(),
-    };
-    let mut written = 0u64;
-    let mut tree_written = vec![0u64; n_trees];
+    // The writers run on their own thread, fed by a bounded queue of output blocks: the
+    // decoding and georeferencing of the next blocks overlap the encoding and writing of the
+    // previous ones. Files are finished only after the last block (`Msg::End`): a read error
+    // drops the writers, which leaves no output.
     let multi = passes.len() > 1;
-    read_all(passes, &mut |i, mut out| {
-        if multi {
-            // merge_passes: the pass index goes in the pass_id column.
-            out.pass_id = Some(vec![i as u16; out.len()]);
-        }
-        if w.row.is_none() {
-            let total = |c: Option<u64>| c.unwrap_or(0);
-            w.row = Some(
-                create_writer(
-                    &opts.output,
-                    Some(format),
-                    &out,
-                    total(row_count),
-                    &opts.write,
-                )
-                .map_err(|e| writing(&opts.output, e))?,
-            );
-            for (t, path) in tree_paths.iter().enumerate() {
-                let n = tree_counts.as_ref().and_then(|c| c.get(t).copied());
-                w.trees.push(
-                    create_writer(path, Some(format), &out, total(n), &opts.write)
-                        .map_err(|e| writing(path, e))?,
-                );
-            }
-        }
-        if out.is_empty() {
-            return Ok(());
-        }
-        let row = w.row.as_mut().expect("created");
-        row.write_chunk(&out)
-            .map_err(|e| writing(&opts.output, e))?;
-        written += out.len() as u64;
-        if let Some(b) = &bounds {
-            for (t, tree) in split(&out, &axis, b).into_iter().enumerate() {
-                if !tree.is_empty() {
-                    w.trees[t]
-                        .write_chunk(&tree)
-                        .map_err(|e| writing(&tree_paths[t], e))?;
-                    tree_written[t] += tree.len() as u64;
-                }
-            }
-        }
-        Ok(())
-    })?;
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Msg>(WRITE_QUEUE_BLOCKS);
+    let (read, written) = std::thread::scope(|scope| {
+        let writer = scope.spawn(|| {
+            write_blocks(
+                rx,
+                opts,
+                format,
+                &frame,
+                &bounds,
+                &axis,
+                row_count,
+                tree_counts.as_deref(),
+                &tree_paths,
+                multi,
+            )
+        });
+        let read = read_all(passes, &mut |i, out| {
+            // A closed queue means the writer stopped on an error, reported below.
+            tx.send(Msg::Block(i, out)).map_err(|_| writer_stopped())
+        })
+        .and_then(|()| tx.send(Msg::End).map_err(|_| writer_stopped()));
+        drop(tx);
+        let written = writer
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p));
+        (read, written)
+    });
+    // The writer's error explains a stopped queue; otherwise the read's error comes first.
+    let (written, tree_written) = match (read, written) {
+        (_, Err(e)) => return Err(e),
+        (Err(e), _) => return Err(e),
+        (Ok(()), Ok(None)) => unreachable!("the end was sent"),
+        (Ok(()), Ok(Some(w))) => w,
+    };
     reads += 1;
-    let Writers { row, trees } = w;
-    match row {
-        Some(r) => r.finish().map_err(|e| writing(&opts.output, e))?,
-        None => {
-            // No block at all: empty files (no columns) for the row and the trees.
-            for path in std::iter::once(&opts.output).chain(&tree_paths) {
-                pointcloud::io::write(path, &PointCloud::new(frame.clone()), Some(format))
-                    .map_err(|e| writing(path, e))?;
-            }
-        }
-    }
-    for (t, tw) in trees.into_iter().enumerate() {
-        tw.finish().map_err(|e| writing(&tree_paths[t], e))?;
-    }
     let trees = match &bounds {
         Some(b) => tree_paths
             .into_iter()
@@ -388,6 +362,110 @@ pub fn georeference_to_file(
         trees,
         reads,
     })
+}
+
+/// Output blocks queued for the writer thread (bounded memory: this many blocks at most).
+const WRITE_QUEUE_BLOCKS: usize = 4;
+
+/// A message to the writer thread of [`georeference_to_file`].
+enum Msg {
+    /// An output block of pass `.0`.
+    Block(usize, PointCloud),
+    /// Every block was sent: finish the files.
+    End,
+}
+
+/// The writer thread of [`georeference_to_file`]: creates the writers from the first block,
+/// writes the row and the trees in block order and finishes them on [`Msg::End`]. Returns the
+/// points written to the row and to each tree, or `None` when the queue closed before the end
+/// (the read failed; nothing is published).
+#[allow(clippy::too_many_arguments)]
+fn write_blocks(
+    rx: std::sync::mpsc::Receiver<Msg>,
+    opts: &StreamOptions,
+    format: Format,
+    frame: &pointcloud::Frame,
+    bounds: &Option<Vec<f64>>,
+    axis: &RowAxis,
+    row_count: Option<u64>,
+    tree_counts: Option<&[u64]>,
+    tree_paths: &[PathBuf],
+    multi: bool,
+) -> Result<Option<(u64, Vec<u64>)>> {
+    let mut w = Writers {
+        row: None,
+        trees: Vec::new(),
+    };
+    let mut written = 0u64;
+    let mut tree_written = vec![0u64; tree_paths.len()];
+    loop {
+        let (i, mut out) = match rx.recv() {
+            Ok(Msg::Block(i, out)) => (i, out),
+            Ok(Msg::End) => break,
+            Err(_) => return Ok(None),
+        };
+        if multi {
+            // merge_passes: the pass index goes in the pass_id column.
+            out.pass_id = Some(vec![i as u16; out.len()]);
+        }
+        if w.row.is_none() {
+            let total = |c: Option<u64>| c.unwrap_or(0);
+            w.row = Some(
+                create_writer(
+                    &opts.output,
+                    Some(format),
+                    &out,
+                    total(row_count),
+                    &opts.write,
+                )
+                .map_err(|e| writing(&opts.output, e))?,
+            );
+            for (t, path) in tree_paths.iter().enumerate() {
+                let n = tree_counts.and_then(|c| c.get(t).copied());
+                w.trees.push(
+                    create_writer(path, Some(format), &out, total(n), &opts.write)
+                        .map_err(|e| writing(path, e))?,
+                );
+            }
+        }
+        if out.is_empty() {
+            continue;
+        }
+        let row = w.row.as_mut().expect("created");
+        row.write_chunk(&out)
+            .map_err(|e| writing(&opts.output, e))?;
+        written += out.len() as u64;
+        if let Some(b) = bounds {
+            for (t, tree) in split(&out, axis, b).into_iter().enumerate() {
+                if !tree.is_empty() {
+                    w.trees[t]
+                        .write_chunk(&tree)
+                        .map_err(|e| writing(&tree_paths[t], e))?;
+                    tree_written[t] += tree.len() as u64;
+                }
+            }
+        }
+    }
+    let Writers { row, trees } = w;
+    match row {
+        Some(r) => r.finish().map_err(|e| writing(&opts.output, e))?,
+        None => {
+            // No block at all: empty files (no columns) for the row and the trees.
+            for path in std::iter::once(&opts.output).chain(tree_paths) {
+                pointcloud::io::write(path, &PointCloud::new(frame.clone()), Some(format))
+                    .map_err(|e| writing(path, e))?;
+            }
+        }
+    }
+    for (t, tw) in trees.into_iter().enumerate() {
+        tw.finish().map_err(|e| writing(&tree_paths[t], e))?;
+    }
+    Ok(Some((written, tree_written)))
+}
+
+/// The read's error when the writer thread stopped first (its own error is the one reported).
+fn writer_stopped() -> Error {
+    Error::Input("the output writer stopped".into())
 }
 
 /// A writer error, naming the file.

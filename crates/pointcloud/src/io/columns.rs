@@ -271,6 +271,185 @@ pub(crate) fn value(cloud: &PointCloud, col: &Col, extra_idx: usize, i: usize) -
     }
 }
 
+/// A binary field type of an interleaved record (PLY scalar types, NPY f64).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Enc {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Enc {
+    /// Bytes of one value.
+    pub(crate) fn size(self) -> usize {
+        match self {
+            Enc::I8 | Enc::U8 => 1,
+            Enc::I16 | Enc::U16 => 2,
+            Enc::I32 | Enc::U32 | Enc::F32 => 4,
+            Enc::F64 => 8,
+        }
+    }
+}
+
+/// Points encoded per parallel task by [`encode_records`].
+const ENCODE_TASK_POINTS: usize = 1 << 14;
+
+/// Writes `v(i)` for `i` in `0..n` as `enc` little-endian at byte `off` of each `rec`-byte record
+/// of `out` (the value converted exactly as `v as T`, as the per-value writers did).
+#[inline(always)]
+fn put_col(out: &mut [u8], rec: usize, off: usize, n: usize, enc: Enc, v: impl Fn(usize) -> f64) {
+    macro_rules! fill {
+        ($conv:expr, $w:expr) => {{
+            for (i, r) in out.chunks_exact_mut(rec).take(n).enumerate() {
+                let b = $conv(v(i));
+                r[off..off + $w].copy_from_slice(&b);
+            }
+        }};
+    }
+    match enc {
+        Enc::F32 => fill!(|x: f64| (x as f32).to_le_bytes(), 4),
+        Enc::F64 => fill!(|x: f64| x.to_le_bytes(), 8),
+        Enc::U8 => fill!(|x: f64| [x as u8], 1),
+        Enc::I8 => fill!(|x: f64| [x as i8 as u8], 1),
+        Enc::U16 => fill!(|x: f64| (x as u16).to_le_bytes(), 2),
+        Enc::I16 => fill!(|x: f64| (x as i16).to_le_bytes(), 2),
+        Enc::U32 => fill!(|x: f64| (x as u32).to_le_bytes(), 4),
+        Enc::I32 => fill!(|x: f64| (x as i32).to_le_bytes(), 4),
+    }
+}
+
+/// Encodes points `start..start + n` of `cloud` as interleaved little-endian records of
+/// `cols` typed `encs` into `out` (`n * record size` bytes), one column at a time (no per-value
+/// dispatch) and in parallel tasks of [`ENCODE_TASK_POINTS`] points. The bytes are those of
+/// [`value`] converted per field, whatever the thread count.
+pub(crate) fn encode_records(
+    cloud: &PointCloud,
+    cols: &[Col],
+    encs: &[Enc],
+    start: usize,
+    n: usize,
+    out: &mut [u8],
+) {
+    use rayon::prelude::*;
+    let rec: usize = encs.iter().map(|e| e.size()).sum();
+    debug_assert_eq!(out.len(), n * rec);
+    if rec == 0 {
+        return;
+    }
+    let extra_idx = extra_indices(cloud, cols);
+    let task = |(t, out): (usize, &mut [u8])| {
+        let s = start + t * ENCODE_TASK_POINTS;
+        let m = out.len() / rec;
+        let mut off = 0;
+        for ((c, &e), &x) in cols.iter().zip(encs).zip(&extra_idx) {
+            let o = cloud.origin;
+            match c {
+                Col::X => put_col(out, rec, off, m, e, |i| o[0] + f64::from(cloud.xyz[s + i][0])),
+                Col::Y => put_col(out, rec, off, m, e, |i| o[1] + f64::from(cloud.xyz[s + i][1])),
+                Col::Z => put_col(out, rec, off, m, e, |i| o[2] + f64::from(cloud.xyz[s + i][2])),
+                Col::Reflectance => {
+                    let v = &cloud.reflectance.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i]))
+                }
+                Col::Red | Col::Green | Col::Blue => {
+                    let k = match c {
+                        Col::Red => 0,
+                        Col::Green => 1,
+                        _ => 2,
+                    };
+                    let v = &cloud.rgb.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i][k]))
+                }
+                Col::Time => {
+                    let v = &cloud.time.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| v[i])
+                }
+                Col::LaserId => {
+                    let v = &cloud.laser_id.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i]))
+                }
+                Col::ReturnType => {
+                    let v = &cloud.return_type.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i]))
+                }
+                Col::ScanId => {
+                    let v = &cloud.scan_id.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i]))
+                }
+                Col::PassId => {
+                    let v = &cloud.pass_id.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i]))
+                }
+                Col::ClusterId => {
+                    let v = &cloud.cluster_id.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i]))
+                }
+                Col::Label => {
+                    let v = &cloud.label.as_ref().expect("column")[s..s + m];
+                    put_col(out, rec, off, m, e, |i| f64::from(v[i]))
+                }
+                Col::Extra(_) => {
+                    let v = &cloud.extra[x].values[s..s + m];
+                    put_col(out, rec, off, m, e, |i| v[i])
+                }
+                Col::Skip => put_col(out, rec, off, m, e, |_| 0.0),
+            }
+            off += e.size();
+        }
+    };
+    if n <= ENCODE_TASK_POINTS {
+        task((0, out));
+    } else {
+        out.par_chunks_mut(ENCODE_TASK_POINTS * rec)
+            .enumerate()
+            .for_each(task);
+    }
+}
+
+/// Points formatted per parallel task by [`format_rows`].
+const FORMAT_TASK_POINTS: usize = 1 << 13;
+/// Tasks formatted before their texts are handed to `write`.
+const FORMAT_BATCH_TASKS: usize = 32;
+
+/// Formats the rows `0..n` as text in parallel tasks of [`FORMAT_TASK_POINTS`] rows
+/// (`row(i, buf)` appends row `i`) and hands each task's text to `write` in row order, a batch
+/// of tasks at a time (bounded memory): the bytes are those of formatting the rows one after
+/// the other, whatever the thread count.
+pub(crate) fn format_rows<E>(
+    n: usize,
+    row: impl Fn(usize, &mut Vec<u8>) + Sync,
+    mut write: impl FnMut(&[u8]) -> std::result::Result<(), E>,
+) -> std::result::Result<(), E> {
+    use rayon::prelude::*;
+    let mut start = 0;
+    while start < n {
+        let end = (start + FORMAT_TASK_POINTS * FORMAT_BATCH_TASKS).min(n);
+        let texts: Vec<Vec<u8>> = (start..end)
+            .step_by(FORMAT_TASK_POINTS)
+            .collect::<Vec<_>>()
+            .into_par_iter()
+            .map(|s| {
+                let e = (s + FORMAT_TASK_POINTS).min(end);
+                let mut buf = Vec::with_capacity((e - s) * 64);
+                for i in s..e {
+                    row(i, &mut buf);
+                }
+                buf
+            })
+            .collect();
+        for t in &texts {
+            write(t)?;
+        }
+        start = end;
+    }
+    Ok(())
+}
+
 /// For each column of `cols`, the index of its extra column in `cloud.extra` (0 for others).
 pub(crate) fn extra_indices(cloud: &PointCloud, cols: &[Col]) -> Vec<usize> {
     cols.iter()
@@ -417,6 +596,97 @@ impl RowBuilder {
             (p[1] - o[1]) as f32,
             (p[2] - o[2]) as f32,
         ]);
+    }
+
+    /// Appends `n` rows given column by column: `vals[j * n + i]` is column `j` of row `i`
+    /// (`cols.len() * n` values). The same cloud as `n` calls of [`RowBuilder::push`], without
+    /// the per-value dispatch.
+    pub(crate) fn push_columns(&mut self, vals: &[f64], n: usize) {
+        debug_assert_eq!(vals.len(), self.cols.len() * n);
+        if n == 0 {
+            return;
+        }
+        let col = |j: usize| &vals[j * n..(j + 1) * n];
+        let find = |want: &Col| self.cols.iter().position(|c| c == want);
+        let (jx, jy, jz) = (find(&Col::X), find(&Col::Y), find(&Col::Z));
+        let xyz_of = |i: usize| {
+            [jx, jy, jz].map(|j| match j {
+                Some(j) => vals[j * n + i],
+                None => 0.0,
+            })
+        };
+        let o = match self.origin {
+            Some(o) => o,
+            None => {
+                let o = choose_origin(xyz_of(0));
+                self.origin = Some(o);
+                self.cloud.origin = o;
+                o
+            }
+        };
+        let c = &mut self.cloud;
+        let (fx, fy, fz) = (
+            jx.map(&col),
+            jy.map(&col),
+            jz.map(&col),
+        );
+        c.xyz.extend((0..n).map(|i| {
+            let g = |f: Option<&[f64]>| f.map_or(0.0, |v| v[i]);
+            [
+                (g(fx) - o[0]) as f32,
+                (g(fy) - o[1]) as f32,
+                (g(fz) - o[2]) as f32,
+            ]
+        }));
+        if let Some(v) = c.rgb.as_mut() {
+            let (r, g, b) = (find(&Col::Red), find(&Col::Green), find(&Col::Blue));
+            let (r, g, b) = (r.map(&col), g.map(&col), b.map(&col));
+            let ch = |f: Option<&[f64]>, i: usize| f.map_or(0, |v| to_u8(v[i]));
+            v.extend((0..n).map(|i| [ch(r, i), ch(g, i), ch(b, i)]));
+        }
+        for (j, cj) in self.cols.iter().enumerate() {
+            let x = col(j);
+            match cj {
+                Col::X | Col::Y | Col::Z | Col::Red | Col::Green | Col::Blue | Col::Skip => {}
+                Col::Reflectance => c
+                    .reflectance
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&v| v as f32)),
+                Col::Time => c.time.as_mut().expect("column").extend_from_slice(x),
+                Col::LaserId => c
+                    .laser_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&v| to_u8(v))),
+                Col::ReturnType => c
+                    .return_type
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&v| to_u8(v))),
+                Col::ScanId => c
+                    .scan_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&v| v.round().clamp(0.0, f64::from(u32::MAX)) as u32)),
+                Col::PassId => c
+                    .pass_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&v| v.round().clamp(0.0, f64::from(u16::MAX)) as u16)),
+                Col::ClusterId => c
+                    .cluster_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&v| v.round() as i32)),
+                Col::Label => c
+                    .label
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&v| v.round() as i32)),
+                Col::Extra(_) => c.extra[self.extra_slot[j]].values.extend_from_slice(x),
+            }
+        }
     }
 
     /// Takes the cloud built so far and starts a new, empty one with the same schema and origin.

@@ -1575,6 +1575,147 @@ fn las_io(path: &Path, e: lascrate::Error) -> Error {
     }
 }
 
+/// Points encoded per parallel task by [`RawEncoder::encode`].
+const RAW_TASK_POINTS: usize = 1 << 14;
+
+/// Encodes uncompressed LAS point records of one chunk (formats 0-3 and 6-7, extra bytes after).
+struct RawEncoder<'a> {
+    chunk: &'a PointCloud,
+    fields: &'a [Field],
+    transforms: Vector<Transform>,
+    extended: bool,
+    has_time_field: bool,
+    /// Points written before this chunk (for error messages).
+    written: u64,
+}
+
+impl RawEncoder<'_> {
+    fn eb_len(&self) -> usize {
+        self.fields
+            .iter()
+            .map(|f| match f {
+                Field::LaserId | Field::ReturnType => 1,
+                Field::PassId => 2,
+                Field::Reflectance | Field::ScanId | Field::ClusterId | Field::Label => 4,
+                Field::Extra(_) => 8,
+            })
+            .sum()
+    }
+
+    fn record_len(&self) -> usize {
+        let base = if self.extended {
+            30
+        } else if self.has_time_field {
+            28
+        } else {
+            20
+        };
+        base + if self.chunk.rgb.is_some() { 6 } else { 0 } + self.eb_len()
+    }
+
+    /// Encodes points `start..start + out.len() / record_len()` into `out`, in parallel tasks;
+    /// returns the min and max integer coordinates, or the error of the first point out of the
+    /// i32 range (the same whatever the thread count).
+    fn encode(&self, start: usize, out: &mut [u8]) -> Result<([i32; 3], [i32; 3])> {
+        use rayon::prelude::*;
+        let rec = self.record_len();
+        let results: Vec<Result<([i32; 3], [i32; 3])>> = out
+            .par_chunks_mut(RAW_TASK_POINTS * rec)
+            .enumerate()
+            .map(|(t, o)| self.encode_task(start + t * RAW_TASK_POINTS, rec, o))
+            .collect();
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        for r in results {
+            let (a, b) = r?;
+            for k in 0..3 {
+                lo[k] = lo[k].min(a[k]);
+                hi[k] = hi[k].max(b[k]);
+            }
+        }
+        Ok((lo, hi))
+    }
+
+    fn encode_task(&self, s: usize, rec: usize, out: &mut [u8]) -> Result<([i32; 3], [i32; 3])> {
+        let c = self.chunk;
+        let limit = f64::from(i32::MAX);
+        let t = self.transforms;
+        let tr = [t.x, t.y, t.z];
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        for (j, b) in out.chunks_exact_mut(rec).enumerate() {
+            let i = s + j;
+            let p = c.position(i);
+            let mut at = 0;
+            let mut put = |bytes: &[u8]| {
+                b[at..at + bytes.len()].copy_from_slice(bytes);
+                at += bytes.len();
+            };
+            for k in 0..3 {
+                let v = ((p[k] - tr[k].offset) / tr[k].scale).round();
+                if v.is_nan() || v.abs() > limit {
+                    return Err(Error::Invalid(format!(
+                        "point {} ({:.3}, {:.3}, {:.3}) lies beyond the i32 range of LAS coordinates at scale {} from offset {}; use a coarser las_scale",
+                        self.written + i as u64,
+                        p[0],
+                        p[1],
+                        p[2],
+                        tr[k].scale,
+                        tr[k].offset
+                    )));
+                }
+                let q = v as i32;
+                lo[k] = lo[k].min(q);
+                hi[k] = hi[k].max(q);
+                put(&q.to_le_bytes());
+            }
+            let intensity = c.reflectance.as_ref().map_or(0, |r| {
+                (f64::from(r[i]) * 256.0).round().clamp(0.0, 65535.0) as u16
+            });
+            put(&intensity.to_le_bytes());
+            let user_data = c.laser_id.as_ref().map_or(0, |v| v[i]);
+            let source = c.pass_id.as_ref().map_or(0, |v| v[i]);
+            let time = c.time.as_ref().map_or(0.0, |v| v[i]);
+            if self.extended {
+                // return 1 of 1; flags; class 0; user data; scan angle; source; time
+                put(&[0x11, 0, 0, user_data, 0, 0]);
+                put(&source.to_le_bytes());
+                put(&time.to_le_bytes());
+            } else {
+                // return 1 of 1; class 0; scan angle rank 0; user data; source
+                put(&[0x09, 0, 0, user_data]);
+                put(&source.to_le_bytes());
+                if self.has_time_field {
+                    put(&time.to_le_bytes());
+                }
+            }
+            if let Some(v) = &c.rgb {
+                for ch in v[i] {
+                    put(&(u16::from(ch) * 257).to_le_bytes());
+                }
+            }
+            for f in self.fields {
+                match *f {
+                    Field::Reflectance => {
+                        put(&c.reflectance.as_ref().expect("column")[i].to_le_bytes())
+                    }
+                    Field::LaserId => put(&[c.laser_id.as_ref().expect("column")[i]]),
+                    Field::ReturnType => put(&[c.return_type.as_ref().expect("column")[i]]),
+                    Field::ScanId => put(&c.scan_id.as_ref().expect("column")[i].to_le_bytes()),
+                    Field::PassId => put(&c.pass_id.as_ref().expect("column")[i].to_le_bytes()),
+                    Field::ClusterId => {
+                        put(&c.cluster_id.as_ref().expect("column")[i].to_le_bytes())
+                    }
+                    Field::Label => put(&c.label.as_ref().expect("column")[i].to_le_bytes()),
+                    Field::Extra(k) => put(&c.extra[k].values[i].to_le_bytes()),
+                }
+            }
+            debug_assert_eq!(at, rec);
+        }
+        Ok((lo, hi))
+    }
+}
+
 impl CloudWriter for LasWriter {
     fn write_chunk(&mut self, chunk: &PointCloud) -> Result<()> {
         chunk.validate()?;
@@ -1587,6 +1728,36 @@ impl CloudWriter for LasWriter {
             return Err(Error::Invalid(
                 "LAS chunk columns differ from the first".into(),
             ));
+        }
+        if let Out::Raw(r) = &mut self.out {
+            let enc = RawEncoder {
+                chunk,
+                fields: &self.fields,
+                transforms: self.transforms,
+                extended: r.extended,
+                has_time_field: r.has_time_field,
+                written: self.written,
+            };
+            let rec = enc.record_len();
+            let block = (8 << 20) / rec;
+            let mut start = 0;
+            while start < chunk.len() {
+                let n = block.min(chunk.len() - start);
+                r.buf.clear();
+                r.buf.resize(n * rec, 0);
+                let (lo, hi) = enc.encode(start, &mut r.buf)?;
+                for k in 0..3 {
+                    r.min[k] = r.min[k].min(lo[k]);
+                    r.max[k] = r.max[k].max(hi[k]);
+                }
+                r.sink
+                    .write_all(&r.buf)
+                    .map_err(|e| Error::io(&self.path, e))?;
+                start += n;
+            }
+            r.buf.clear();
+            self.written += chunk.len() as u64;
+            return Ok(());
         }
         let limit = f64::from(i32::MAX);
         let t = self.transforms;

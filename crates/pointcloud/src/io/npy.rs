@@ -12,7 +12,7 @@
 //! reads back with the same columns; other columns read back as `col_<k>` extras in order.
 
 use super::columns::{
-    Col, RowBuilder, SAMPLE_ROWS, cloud_columns, extra_indices, unnamed_layout, value,
+    Col, Enc, RowBuilder, SAMPLE_ROWS, cloud_columns, encode_records, unnamed_layout,
 };
 use super::{CloudReader, CloudWriter, file_len, open_file};
 use crate::atomic::AtomicFile;
@@ -23,6 +23,8 @@ use std::io::{BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
+/// Rows read and decoded per block.
+const READ_BLOCK_ROWS: usize = 1 << 14;
 
 #[derive(Debug, Clone, Copy)]
 struct Dtype {
@@ -75,6 +77,8 @@ pub struct NpyReader {
     pending: std::collections::VecDeque<Vec<f64>>,
     builder: RowBuilder,
     buf: Vec<u8>,
+    /// Column-major values of one block of rows.
+    cols_buf: Vec<f64>,
 }
 
 fn err(path: &Path, off: u64, expected: impl Into<String>, found: impl Into<String>) -> Error {
@@ -266,6 +270,7 @@ impl NpyReader {
             data_start,
             fortran,
             pending: Default::default(),
+            cols_buf: Vec::new(),
             builder: RowBuilder::new(vec![], None, 0),
             buf: Vec::new(),
         };
@@ -309,6 +314,44 @@ impl NpyReader {
     }
 }
 
+impl NpyReader {
+    /// Reads the next `rows` C-order rows in one read and appends them (the rows of
+    /// [`NpyReader::next_row`], decoded column by column).
+    fn read_block(&mut self, rows: usize) -> Result<()> {
+        let (k, sz) = (self.k, self.dtype.size);
+        let row_bytes = k * sz;
+        let want = rows * row_bytes;
+        self.buf.clear();
+        let got = (&mut self.r)
+            .take(want as u64)
+            .read_to_end(&mut self.buf)
+            .map_err(|e| Error::io(&self.path, e))?;
+        if got < want {
+            let bad = self.next + (got / row_bytes.max(1)) as u64;
+            return Err(err(
+                &self.path,
+                self.data_start + bad * row_bytes as u64,
+                format!("row {bad} of {k} values"),
+                "end of file (truncated file)",
+            ));
+        }
+        let mut vals = std::mem::take(&mut self.cols_buf);
+        vals.clear();
+        vals.resize(k * rows, 0.0);
+        let d = self.dtype;
+        for j in 0..k {
+            let out = &mut vals[j * rows..(j + 1) * rows];
+            for (v, r) in out.iter_mut().zip(self.buf.chunks_exact(row_bytes)) {
+                *v = d.decode(&r[j * sz..]);
+            }
+        }
+        self.builder.push_columns(&vals, rows);
+        self.cols_buf = vals;
+        self.next += rows as u64;
+        Ok(())
+    }
+}
+
 impl CloudReader for NpyReader {
     fn len_hint(&self) -> Option<u64> {
         Some(self.rows)
@@ -318,12 +361,21 @@ impl CloudReader for NpyReader {
         let left = self.rows - self.next + self.pending.len() as u64;
         let n = (max_points as u64).min(left) as usize;
         drop(self.builder.take(n));
-        for _ in 0..n {
+        let mut left = n;
+        while left > 0 {
+            if self.pending.is_empty() && self.fortran.is_none() && self.k * self.dtype.size > 0 {
+                // C order: a block of rows read at once and decoded column by column.
+                let k = left.min(READ_BLOCK_ROWS);
+                self.read_block(k)?;
+                left -= k;
+                continue;
+            }
             let row = match self.pending.pop_front() {
                 Some(r) => r,
                 None => self.next_row()?,
             };
             self.builder.push(&row);
+            left -= 1;
         }
         Ok(self.builder.take(0))
     }
@@ -384,25 +436,23 @@ impl CloudWriter for NpyWriter {
                 self.total
             )));
         }
-        let extra_idx = extra_indices(chunk, &self.cols);
         let path = self.file.path().to_path_buf();
-        for i in 0..chunk.len() {
-            for (j, c) in self.cols.iter().enumerate() {
-                self.buf
-                    .extend_from_slice(&value(chunk, c, extra_idx[j], i).to_le_bytes());
-            }
-            if self.buf.len() >= 1 << 20 {
-                self.file
-                    .writer()
-                    .write_all(&self.buf)
-                    .map_err(|e| Error::io(&path, e))?;
-                self.buf.clear();
-            }
+        // Whole blocks of rows encoded column by column, one write per block.
+        let encs = vec![Enc::F64; self.cols.len()];
+        let rec = 8 * self.cols.len();
+        let block = ((8 << 20) / rec.max(1)).max(1);
+        let mut start = 0;
+        while start < chunk.len() {
+            let n = block.min(chunk.len() - start);
+            self.buf.clear();
+            self.buf.resize(n * rec, 0);
+            encode_records(chunk, &self.cols, &encs, start, n, &mut self.buf);
+            self.file
+                .writer()
+                .write_all(&self.buf)
+                .map_err(|e| Error::io(&path, e))?;
+            start += n;
         }
-        self.file
-            .writer()
-            .write_all(&self.buf)
-            .map_err(|e| Error::io(&path, e))?;
         self.buf.clear();
         self.written += chunk.len() as u64;
         Ok(())

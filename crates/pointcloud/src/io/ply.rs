@@ -15,7 +15,10 @@
 //! `label int`, and every extra column as `double scalar_<name>` (CloudCompare's convention).
 //! Every column round-trips exactly.
 
-use super::columns::{Col, RowBuilder, cloud_columns, extra_indices, map_names, value};
+use super::columns::{
+    Col, Enc, RowBuilder, cloud_columns, encode_records, extra_indices, format_rows, map_names,
+    value,
+};
 use super::{CloudReader, CloudWriter, Meta, file_len, open_file};
 use crate::atomic::AtomicFile;
 use crate::cloud::PointCloud;
@@ -28,6 +31,8 @@ use std::path::{Path, PathBuf};
 const MAX_HEADER_BYTES: u64 = 1 << 20;
 /// Records decoded per bulk read.
 const BLOCK_RECORDS: usize = 1 << 14;
+/// Bytes of binary records encoded per write.
+const WRITE_BLOCK_BYTES: usize = 8 << 20;
 
 /// A PLY scalar type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,6 +67,19 @@ impl Ty {
             Ty::I16 | Ty::U16 => 2,
             Ty::I32 | Ty::U32 | Ty::F32 => 4,
             Ty::F64 => 8,
+        }
+    }
+    /// The record field type of this scalar.
+    fn enc(self) -> Enc {
+        match self {
+            Ty::I8 => Enc::I8,
+            Ty::U8 => Enc::U8,
+            Ty::I16 => Enc::I16,
+            Ty::U16 => Enc::U16,
+            Ty::I32 => Enc::I32,
+            Ty::U32 => Enc::U32,
+            Ty::F32 => Enc::F32,
+            Ty::F64 => Enc::F64,
         }
     }
     fn name(self) -> &'static str {
@@ -157,6 +175,8 @@ pub struct PlyReader {
     builder: RowBuilder,
     buf: Vec<u8>,
     row: Vec<f64>,
+    /// Column-major values of one block of binary records.
+    cols_buf: Vec<f64>,
     file_len: u64,
     /// Fewest bytes a vertex record can take (bounds allocations by the file size).
     min_rec: u64,
@@ -388,6 +408,7 @@ impl PlyReader {
             builder: RowBuilder::new(cols, meta.as_ref().map(|m| m.origin), 0),
             buf: Vec::new(),
             row: vec![0.0; vertex.props.len()],
+            cols_buf: Vec::new(),
             file_len: flen,
             min_rec,
             vertex,
@@ -661,14 +682,17 @@ impl CloudReader for PlyReader {
                 while left > 0 {
                     let k = left.min(BLOCK_RECORDS as u64) as usize;
                     self.read_bytes(k * size, "vertex records")?;
-                    let buf = std::mem::take(&mut self.buf);
-                    for rec in buf.chunks_exact(size) {
-                        for (j, &(o, t)) in layout.iter().enumerate() {
-                            self.row[j] = t.decode(&rec[o..], be);
-                        }
-                        self.push_row();
+                    // Column by column: each property decoded over the block, then the
+                    // block appended to the cloud (the values of `push_row`, without its
+                    // per-value dispatch).
+                    let nc = layout.len();
+                    self.cols_buf.clear();
+                    self.cols_buf.resize(nc * k, 0.0);
+                    for (j, &(o, t)) in layout.iter().enumerate() {
+                        let out = &mut self.cols_buf[j * k..(j + 1) * k];
+                        decode_column(&self.buf, size, o, t, be, self.scale[j], out);
                     }
-                    self.buf = buf;
+                    self.builder.push_columns(&self.cols_buf, k);
                     left -= k as u64;
                 }
             }
@@ -681,6 +705,35 @@ impl CloudReader for PlyReader {
         }
         self.remaining -= n;
         Ok(self.builder.take(0))
+    }
+}
+
+/// Decodes property `t` at byte `o` of every `size`-byte record of `buf` into `out`, times
+/// `scale` (as [`Ty::decode`] then the scale of `push_row`).
+fn decode_column(buf: &[u8], size: usize, o: usize, t: Ty, be: bool, scale: f64, out: &mut [f64]) {
+    macro_rules! col {
+        ($t:ty, $n:expr) => {{
+            for (v, rec) in out.iter_mut().zip(buf.chunks_exact(size)) {
+                let mut a = [0u8; $n];
+                a.copy_from_slice(&rec[o..o + $n]);
+                let x = if be {
+                    <$t>::from_be_bytes(a)
+                } else {
+                    <$t>::from_le_bytes(a)
+                };
+                *v = f64::from(x) * scale;
+            }
+        }};
+    }
+    match t {
+        Ty::I8 => col!(i8, 1),
+        Ty::U8 => col!(u8, 1),
+        Ty::I16 => col!(i16, 2),
+        Ty::U16 => col!(u16, 2),
+        Ty::I32 => col!(i32, 4),
+        Ty::U32 => col!(u32, 4),
+        Ty::F32 => col!(f32, 4),
+        Ty::F64 => col!(f64, 8),
     }
 }
 
@@ -782,40 +835,44 @@ impl CloudWriter for PlyWriter {
                 self.total
             )));
         }
+        if !self.ascii {
+            // Binary: whole blocks of records encoded column by column, one write per block.
+            let encs: Vec<Enc> = self.types.iter().map(|t| t.enc()).collect();
+            let rec: usize = encs.iter().map(|e| e.size()).sum();
+            let block = (WRITE_BLOCK_BYTES / rec.max(1)).max(1);
+            let mut start = 0;
+            while start < chunk.len() {
+                let n = block.min(chunk.len() - start);
+                self.buf.clear();
+                self.buf.resize(n * rec, 0);
+                encode_records(chunk, &self.cols, &encs, start, n, &mut self.buf);
+                self.flush_buf()?;
+                start += n;
+            }
+            self.written += chunk.len() as u64;
+            return Ok(());
+        }
+        // Ascii: rows formatted in parallel, written in order.
+        self.flush_buf()?;
         let extra_idx = extra_indices(chunk, &self.cols);
-        for i in 0..chunk.len() {
-            for (j, (c, t)) in self.cols.iter().zip(&self.types).enumerate() {
+        let (cols, types) = (&self.cols, &self.types);
+        let row = |i: usize, buf: &mut Vec<u8>| {
+            for (j, (c, t)) in cols.iter().zip(types).enumerate() {
                 let v = value(chunk, c, extra_idx[j], i);
-                if self.ascii {
-                    if j > 0 {
-                        self.buf.push(b' ');
-                    }
-                    match t {
-                        Ty::F32 => write!(self.buf, "{}", v as f32),
-                        Ty::F64 => write!(self.buf, "{v}"),
-                        _ => write!(self.buf, "{}", v as i64),
-                    }
-                    .expect("writing to a Vec");
-                } else {
-                    match t {
-                        Ty::F32 => self.buf.extend_from_slice(&(v as f32).to_le_bytes()),
-                        Ty::F64 => self.buf.extend_from_slice(&v.to_le_bytes()),
-                        Ty::U8 => self.buf.push(v as u8),
-                        Ty::U16 => self.buf.extend_from_slice(&(v as u16).to_le_bytes()),
-                        Ty::U32 => self.buf.extend_from_slice(&(v as u32).to_le_bytes()),
-                        Ty::I32 => self.buf.extend_from_slice(&(v as i32).to_le_bytes()),
-                        Ty::I8 => self.buf.push(v as i8 as u8),
-                        Ty::I16 => self.buf.extend_from_slice(&(v as i16).to_le_bytes()),
-                    }
+                if j > 0 {
+                    buf.push(b' ');
+                }
+                match t {
+                    Ty::F32 => write!(buf, "{}", v as f32).expect("writing to a Vec"),
+                    Ty::F64 => write!(buf, "{v}").expect("writing to a Vec"),
+                    _ => buf.extend_from_slice(itoa::Buffer::new().format(v as i64).as_bytes()),
                 }
             }
-            if self.ascii {
-                self.buf.push(b'\n');
-            }
-            if self.buf.len() >= 1 << 20 {
-                self.flush_buf()?;
-            }
-        }
+            buf.push(b'\n');
+        };
+        let path = self.file.path().to_path_buf();
+        let w = self.file.writer();
+        format_rows(chunk.len(), row, |t| w.write_all(t)).map_err(|e| Error::io(path, e))?;
         self.written += chunk.len() as u64;
         Ok(())
     }

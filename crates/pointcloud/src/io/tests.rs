@@ -597,3 +597,122 @@ fn empty_clouds_roundtrip() {
         assert_eq!(back.len(), 0, "{name}");
     }
 }
+
+/// The bytes of the per-value writers before the bulk encoders (issue 21): one value at a time
+/// through `columns::value`, converted as each format's field type.
+fn reference_records(c: &PointCloud, ply_double_xyz: Option<bool>) -> Vec<u8> {
+    use super::columns::{Col, cloud_columns, extra_indices, value};
+    let cols = cloud_columns(c);
+    let idx = extra_indices(c, &cols);
+    let mut b = Vec::new();
+    for i in 0..c.len() {
+        for (j, col) in cols.iter().enumerate() {
+            let v = value(c, col, idx[j], i);
+            let Some(double) = ply_double_xyz else {
+                b.extend_from_slice(&v.to_le_bytes());
+                continue;
+            };
+            match col {
+                Col::X | Col::Y | Col::Z if !double => b.extend_from_slice(&(v as f32).to_le_bytes()),
+                Col::Reflectance => b.extend_from_slice(&(v as f32).to_le_bytes()),
+                Col::Red | Col::Green | Col::Blue | Col::LaserId | Col::ReturnType => b.push(v as u8),
+                Col::ScanId => b.extend_from_slice(&(v as u32).to_le_bytes()),
+                Col::PassId => b.extend_from_slice(&(v as u16).to_le_bytes()),
+                Col::ClusterId | Col::Label => b.extend_from_slice(&(v as i32).to_le_bytes()),
+                _ => b.extend_from_slice(&v.to_le_bytes()),
+            }
+        }
+    }
+    b
+}
+
+#[test]
+fn bulk_binary_writers_give_the_per_value_bytes_on_any_thread_count() {
+    // More points than one encoding task and than one write block, with every column, written
+    // in two chunks; with 1 and 3 threads.
+    let n = 70_001;
+    let georef = full_cloud(n, 21);
+    let mut sensor = sensor_cloud(n, 22);
+    sensor.xyz[5] = [-0.0, 0.0, -0.0];
+    for (cloud, name) in [(&georef, "g"), (&sensor, "s")] {
+        let double = cloud.origin != [0.0; 3];
+        let mut outs = Vec::new();
+        for threads in [1, 3] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let dir = tmp();
+            let bytes: Vec<Vec<u8>> = pool.install(|| {
+                ["a.ply", "a.npy"]
+                    .iter()
+                    .map(|f| {
+                        let p = dir.path().join(f);
+                        let mut w = create_writer(&p, None, cloud, n as u64, &WriteOptions::default()).unwrap();
+                        let head: Vec<usize> = (0..40_000).collect();
+                        let tail: Vec<usize> = (40_000..n).collect();
+                        w.write_chunk(&cloud.select(&head)).unwrap();
+                        w.write_chunk(&cloud.select(&tail)).unwrap();
+                        w.finish().unwrap();
+                        std::fs::read(&p).unwrap()
+                    })
+                    .collect()
+            });
+            outs.push(bytes);
+        }
+        assert_eq!(outs[0], outs[1], "{name}: 1 and 3 threads");
+        let (ply, npy) = (&outs[0][0], &outs[0][1]);
+        let want = reference_records(cloud, Some(double));
+        assert_eq!(&ply[ply.len() - want.len()..], &want[..], "{name}: PLY records");
+        let want = reference_records(cloud, None);
+        assert_eq!(&npy[npy.len() - want.len()..], &want[..], "{name}: NPY records");
+        // And the readers' column-by-column blocks give the cloud back exactly.
+        let dir = tmp();
+        for f in ["b.ply", "b.npy", "b.txt"] {
+            let p = dir.path().join(f);
+            write(&p, cloud, None).unwrap();
+            let back = read(&p, None).unwrap();
+            assert_eq!(back.len(), n, "{f}");
+            if f == "b.ply" {
+                assert_same(cloud, &back, 0.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn txt_blocks_keep_line_numbers_and_rows_before_a_bad_line() {
+    // Several parse tasks and blocks (> 4 MiB), comments, blank and CRLF lines; a bad line deep
+    // in the file is reported with its own line number after the rows before it.
+    let dir = tmp();
+    let p = dir.path().join("big.txt");
+    let mut s = String::from("# comment\nx y z reflectance\n");
+    let rows = 200_000;
+    for i in 0..rows {
+        s.push_str(&format!("{}.25 {} {}.5 {}\r\n", i, i % 7, i % 3, i % 100));
+        if i % 1000 == 0 {
+            s.push_str("\n# a comment line\n");
+        }
+    }
+    std::fs::write(&p, &s).unwrap();
+    let c = read(&p, None).unwrap();
+    assert_eq!(c.len(), rows);
+    assert_eq!(c.position(123_456), [123_456.25, 4.0, 0.5]);
+    assert_eq!(c.reflectance.as_ref().unwrap()[99_999], 99.0);
+    // The bad line: its number counted through every kind of line.
+    let bad_row = 150_000;
+    let line = 3 + bad_row + 2 * bad_row.div_ceil(1000);
+    let mut lines: Vec<&str> = s.split('\n').collect();
+    let owned = "1 2 oops 4".to_string();
+    lines[line - 1] = &owned;
+    std::fs::write(&p, lines.join("\n")).unwrap();
+    let m = expect_format_err(&p, None, &format!("line {line}"));
+    assert!(m.contains("column 3"), "{m}");
+    let mut r = open_reader(&p, None).unwrap();
+    let first = r.read_chunk(bad_row).unwrap();
+    assert_eq!(first.len(), bad_row, "rows before the bad line come first");
+    assert!(r.read_chunk(10).is_err());
+    // Invalid UTF-8 on a line of a later block.
+    let mut b = s.clone().into_bytes();
+    let at = b.len() - 10;
+    b[at] = 0xff;
+    std::fs::write(&p, &b).unwrap();
+    expect_format_err(&p, None, "UTF-8");
+}

@@ -28,14 +28,15 @@
 //! back with the same columns; write a header for anything else.
 
 use super::columns::{
-    Col, RowBuilder, SAMPLE_ROWS, cloud_columns, extra_indices, map_names, unnamed_layout, value,
+    Col, RowBuilder, SAMPLE_ROWS, cloud_columns, extra_indices, format_rows, map_names,
+    unnamed_layout, value,
 };
 use super::{CloudReader, CloudWriter, Meta, WriteOptions, open_file};
 use crate::atomic::AtomicFile;
 use crate::cloud::PointCloud;
 use crate::error::{Error, Location, Result};
 use std::fs::File;
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,6 +57,13 @@ pub struct TxtReader {
     pending: std::collections::VecDeque<Vec<f64>>,
     builder: RowBuilder,
     done: bool,
+    /// Bytes read past the last whole line of the previous block.
+    carry: Vec<u8>,
+    /// Rows parsed from the last block (row-major, `k` values each) and how many are handed out.
+    rows: Vec<f64>,
+    rows_out: usize,
+    /// The error of a bad line, returned once the rows before it are handed out.
+    deferred: Option<Error>,
 }
 
 fn clip(s: &str) -> String {
@@ -110,6 +118,10 @@ impl TxtReader {
             pending: Default::default(),
             builder: RowBuilder::new(vec![Col::X, Col::Y, Col::Z], None, 0),
             done: false,
+            carry: Vec::new(),
+            rows: Vec::new(),
+            rows_out: 0,
+            deferred: None,
         };
         let Some(first) = first else {
             reader.done = true;
@@ -235,22 +247,181 @@ impl CloudReader for TxtReader {
 
     fn read_chunk(&mut self, max_points: usize) -> Result<PointCloud> {
         let mut n = 0usize;
+        let k = self.k;
+        let mut cols = Vec::new();
         while n < max_points {
-            let row = match self.pending.pop_front() {
-                Some(r) => r,
-                None if self.done => break,
-                None => match self.next_row()? {
-                    Some(r) => r,
-                    None => {
-                        self.done = true;
-                        break;
+            if let Some(row) = self.pending.pop_front() {
+                self.builder.push(&row);
+                n += 1;
+                continue;
+            }
+            let avail = self.rows.len() / k.max(1) - self.rows_out;
+            if avail > 0 {
+                // Rows of the parsed block, appended column by column.
+                let m = avail.min(max_points - n);
+                let rows = &self.rows[self.rows_out * k..(self.rows_out + m) * k];
+                cols.clear();
+                cols.resize(k * m, 0.0);
+                for (i, r) in rows.chunks_exact(k).enumerate() {
+                    for (j, &v) in r.iter().enumerate() {
+                        cols[j * m + i] = v;
                     }
-                },
-            };
-            self.builder.push(&row);
-            n += 1;
+                }
+                self.builder.push_columns(&cols, m);
+                self.rows_out += m;
+                n += m;
+                continue;
+            }
+            if let Some(e) = self.deferred.take() {
+                return Err(e);
+            }
+            if self.done || k == 0 {
+                break;
+            }
+            self.parse_block()?;
         }
         Ok(self.builder.take(0))
+    }
+}
+
+/// Bytes read per parsed block of lines.
+const PARSE_BLOCK_BYTES: usize = 4 << 20;
+/// Bytes of lines parsed per parallel task.
+const PARSE_TASK_BYTES: usize = 1 << 18;
+
+/// Calls `f` on each field of `line` as [`split`] cuts it.
+#[inline]
+fn for_each_field<'a>(line: &'a str, d: Delim, mut f: impl FnMut(&'a str)) {
+    match d {
+        Delim::Comma => line.split(',').for_each(|x| f(x.trim())),
+        Delim::Semicolon => line.split(';').for_each(|x| f(x.trim())),
+        Delim::Space => line.split_ascii_whitespace().for_each(f),
+    }
+}
+
+impl TxtReader {
+    /// Parses `line` (line `line_no`, its content) into `out`, as [`TxtReader::parse_row`].
+    fn parse_into(&self, line: &str, line_no: u64, out: &mut Vec<f64>) -> Result<()> {
+        let start = out.len();
+        let mut count = 0usize;
+        let mut bad: Option<(usize, &str)> = None;
+        for_each_field(line, self.delim, |f| {
+            if count < self.k && bad.is_none() {
+                match f.parse::<f64>() {
+                    Ok(v) => out.push(v),
+                    Err(_) => bad = Some((count, f)),
+                }
+            }
+            count += 1;
+        });
+        if count != self.k {
+            out.truncate(start);
+            return Err(Error::format(
+                &self.path,
+                Location::Line(line_no),
+                format!("{} fields per row (as in the first row)", self.k),
+                format!("{count} field(s): {}", clip(line)),
+            ));
+        }
+        if let Some((j, f)) = bad {
+            out.truncate(start);
+            return Err(Error::format(
+                &self.path,
+                Location::Line(line_no),
+                format!("a number in column {}", j + 1),
+                clip(f),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Parses the lines of `piece` (whole lines, the first one numbered `first_line`) into
+    /// `out`; stops at the first bad line.
+    fn parse_piece(&self, piece: &[u8], first_line: u64, out: &mut Vec<f64>) -> Result<()> {
+        let body = piece.strip_suffix(b"\n").unwrap_or(piece);
+        for (i, raw) in body.split(|&b| b == b'\n').enumerate() {
+            let line_no = first_line + i as u64;
+            let text = std::str::from_utf8(raw).map_err(|_| {
+                Error::format(
+                    &self.path,
+                    Location::Line(line_no),
+                    "UTF-8 text",
+                    "invalid UTF-8 bytes",
+                )
+            })?;
+            if let Some(c) = content(text) {
+                self.parse_into(c, line_no, out)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads the next block of whole lines and parses it in parallel tasks (rows in file order,
+    /// the first error in file order); sets `done` at the end of the file.
+    fn parse_block(&mut self) -> Result<()> {
+        use rayon::prelude::*;
+        let mut data = std::mem::take(&mut self.carry);
+        let mut eof = false;
+        let end = loop {
+            let before = data.len();
+            let got = (&mut self.r)
+                .take(PARSE_BLOCK_BYTES as u64)
+                .read_to_end(&mut data)
+                .map_err(|e| Error::io(&self.path, e))?;
+            if got == 0 {
+                eof = true;
+                break data.len();
+            }
+            if let Some(p) = data[before..].iter().rposition(|&b| b == b'\n') {
+                break before + p + 1;
+            }
+        };
+        self.carry = data.split_off(end);
+        // Pieces cut after a newline, each with the number of its first line.
+        let mut pieces: Vec<(&[u8], u64)> = Vec::new();
+        let mut rest: &[u8] = &data;
+        let mut line = self.line + 1;
+        while !rest.is_empty() {
+            let cut = if rest.len() <= PARSE_TASK_BYTES {
+                rest.len()
+            } else {
+                match rest[PARSE_TASK_BYTES..].iter().position(|&b| b == b'\n') {
+                    Some(p) => PARSE_TASK_BYTES + p + 1,
+                    None => rest.len(),
+                }
+            };
+            let (piece, tail) = rest.split_at(cut);
+            let lines = piece.iter().filter(|&&b| b == b'\n').count() as u64
+                + u64::from(!piece.ends_with(b"\n"));
+            pieces.push((piece, line));
+            line += lines;
+            rest = tail;
+        }
+        let parsed: Vec<(Vec<f64>, Result<()>)> = pieces
+            .par_iter()
+            .map(|&(piece, first)| {
+                let mut out = Vec::with_capacity(piece.len() / 8);
+                let r = self.parse_piece(piece, first, &mut out);
+                (out, r)
+            })
+            .collect();
+        self.rows.clear();
+        self.rows_out = 0;
+        // The rows before the first bad line are handed out first, then its error (as a
+        // line-by-line read would).
+        for (rows, r) in parsed {
+            self.rows.extend_from_slice(&rows);
+            if let Err(e) = r {
+                self.deferred = Some(e);
+                self.done = true;
+                return Ok(());
+            }
+        }
+        self.line = line - 1;
+        if eof {
+            self.done = true;
+        }
+        Ok(())
     }
 }
 
@@ -343,26 +514,27 @@ impl CloudWriter for TxtWriter {
         }
         let extra_idx = extra_indices(chunk, &self.cols);
         let d = self.decimals;
-        for i in 0..chunk.len() {
-            for (j, c) in self.cols.iter().enumerate() {
+        let (cols, delim) = (&self.cols, self.delim.as_bytes());
+        let row = |i: usize, buf: &mut Vec<u8>| {
+            for (j, c) in cols.iter().enumerate() {
                 if j > 0 {
-                    self.buf.extend_from_slice(self.delim.as_bytes());
+                    buf.extend_from_slice(delim);
                 }
                 let v = value(chunk, c, extra_idx[j], i);
                 match c {
-                    Col::X | Col::Y | Col::Z => write!(self.buf, "{v:.d$}"),
-                    Col::Reflectance => write!(self.buf, "{}", v as f32),
-                    Col::Time | Col::Extra(_) | Col::Skip => write!(self.buf, "{v}"),
-                    _ => write!(self.buf, "{}", v as i64),
+                    Col::X | Col::Y | Col::Z => write!(buf, "{v:.d$}").expect("writing to a Vec"),
+                    Col::Reflectance => write!(buf, "{}", v as f32).expect("writing to a Vec"),
+                    Col::Time | Col::Extra(_) | Col::Skip => {
+                        write!(buf, "{v}").expect("writing to a Vec")
+                    }
+                    _ => buf.extend_from_slice(itoa::Buffer::new().format(v as i64).as_bytes()),
                 }
-                .expect("writing to a Vec");
             }
-            self.buf.push(b'\n');
-            if self.buf.len() >= 1 << 20 {
-                self.flush_buf()?;
-            }
-        }
-        Ok(())
+            buf.push(b'\n');
+        };
+        let path = self.file.path().to_path_buf();
+        let w = self.file.writer();
+        format_rows(chunk.len(), row, |t| w.write_all(t)).map_err(|e| Error::io(path, e))
     }
 
     fn finish(mut self: Box<Self>) -> Result<()> {
