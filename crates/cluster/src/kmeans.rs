@@ -35,7 +35,7 @@ fn d2(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     x * x + y * y + z * z
 }
 
-    /// K-means++ seeding of `k` (`1..=points.len()`) centres from `seed`.
+/// K-means++ seeding of `k` (`1..=points.len()`) centres from `seed`.
 fn seeded(points: &[[f64; 3]], k: usize, seed: u64) -> Vec<[f64; 3]> {
     let n = points.len();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);

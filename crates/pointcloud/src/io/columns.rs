@@ -349,9 +349,15 @@ pub(crate) fn encode_records(
         for ((c, &e), &x) in cols.iter().zip(encs).zip(&extra_idx) {
             let o = cloud.origin;
             match c {
-                Col::X => put_col(out, rec, off, m, e, |i| o[0] + f64::from(cloud.xyz[s + i][0])),
-                Col::Y => put_col(out, rec, off, m, e, |i| o[1] + f64::from(cloud.xyz[s + i][1])),
-                Col::Z => put_col(out, rec, off, m, e, |i| o[2] + f64::from(cloud.xyz[s + i][2])),
+                Col::X => put_col(out, rec, off, m, e, |i| {
+                    o[0] + f64::from(cloud.xyz[s + i][0])
+                }),
+                Col::Y => put_col(out, rec, off, m, e, |i| {
+                    o[1] + f64::from(cloud.xyz[s + i][1])
+                }),
+                Col::Z => put_col(out, rec, off, m, e, |i| {
+                    o[2] + f64::from(cloud.xyz[s + i][2])
+                }),
                 Col::Reflectance => {
                     let v = &cloud.reflectance.as_ref().expect("column")[s..s + m];
                     put_col(out, rec, off, m, e, |i| f64::from(v[i]))
@@ -625,11 +631,7 @@ impl RowBuilder {
             }
         };
         let c = &mut self.cloud;
-        let (fx, fy, fz) = (
-            jx.map(&col),
-            jy.map(&col),
-            jz.map(&col),
-        );
+        let (fx, fy, fz) = (jx.map(&col), jy.map(&col), jz.map(&col));
         c.xyz.extend((0..n).map(|i| {
             let g = |f: Option<&[f64]>| f.map_or(0.0, |v| v[i]);
             [
@@ -664,16 +666,14 @@ impl RowBuilder {
                     .as_mut()
                     .expect("column")
                     .extend(x.iter().map(|&v| to_u8(v))),
-                Col::ScanId => c
-                    .scan_id
-                    .as_mut()
-                    .expect("column")
-                    .extend(x.iter().map(|&v| v.round().clamp(0.0, f64::from(u32::MAX)) as u32)),
-                Col::PassId => c
-                    .pass_id
-                    .as_mut()
-                    .expect("column")
-                    .extend(x.iter().map(|&v| v.round().clamp(0.0, f64::from(u16::MAX)) as u16)),
+                Col::ScanId => c.scan_id.as_mut().expect("column").extend(
+                    x.iter()
+                        .map(|&v| v.round().clamp(0.0, f64::from(u32::MAX)) as u32),
+                ),
+                Col::PassId => c.pass_id.as_mut().expect("column").extend(
+                    x.iter()
+                        .map(|&v| v.round().clamp(0.0, f64::from(u16::MAX)) as u16),
+                ),
                 Col::ClusterId => c
                     .cluster_id
                     .as_mut()

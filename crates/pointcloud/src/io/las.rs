@@ -1575,6 +1575,27 @@ fn las_io(path: &Path, e: lascrate::Error) -> Error {
     }
 }
 
+/// `x.round()` (half away from zero) without the libm call the baseline x86-64 target makes
+/// for it (no SSE4.1): the same value for every `x` (the sign of a zero aside, which no caller
+/// keeps: the results are cast to integers).
+#[inline]
+fn round_half_away(x: f64) -> f64 {
+    // Below 2⁵² the truncation through i64 and the fraction are exact.
+    if x.abs() < 4_503_599_627_370_496.0 {
+        let t = (x as i64) as f64;
+        let f = x - t;
+        if f >= 0.5 {
+            t + 1.0
+        } else if f <= -0.5 {
+            t - 1.0
+        } else {
+            t
+        }
+    } else {
+        x.round()
+    }
+}
+
 /// Points encoded per parallel task by [`RawEncoder::encode`].
 const RAW_TASK_POINTS: usize = 1 << 14;
 
@@ -1652,7 +1673,7 @@ impl RawEncoder<'_> {
                 at += bytes.len();
             };
             for k in 0..3 {
-                let v = ((p[k] - tr[k].offset) / tr[k].scale).round();
+                let v = round_half_away((p[k] - tr[k].offset) / tr[k].scale);
                 if v.is_nan() || v.abs() > limit {
                     return Err(Error::Invalid(format!(
                         "point {} ({:.3}, {:.3}, {:.3}) lies beyond the i32 range of LAS coordinates at scale {} from offset {}; use a coarser las_scale",
@@ -1670,7 +1691,7 @@ impl RawEncoder<'_> {
                 put(&q.to_le_bytes());
             }
             let intensity = c.reflectance.as_ref().map_or(0, |r| {
-                (f64::from(r[i]) * 256.0).round().clamp(0.0, 65535.0) as u16
+                round_half_away(f64::from(r[i]) * 256.0).clamp(0.0, 65535.0) as u16
             });
             put(&intensity.to_le_bytes());
             let user_data = c.laser_id.as_ref().map_or(0, |v| v[i]);
@@ -1938,6 +1959,35 @@ impl CloudWriter for LasWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn round_half_away_is_round() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut cases = vec![
+            0.5,
+            -0.5,
+            1.5,
+            -2.5,
+            0.499_999_999_999_999_94,
+            -0.0,
+            4.5e15,
+            -4.6e15,
+        ];
+        cases.extend([f64::NAN, f64::INFINITY, f64::MAX, 2.0f64.powi(52) - 0.5]);
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            cases.push(v);
+            cases.push((x >> 11) as f64 / 2048.0 - 4.5e12);
+            cases.push(((x >> 40) as f64 + 0.5) * if x & 1 == 0 { 1.0 } else { -1.0 });
+        }
+        for v in cases {
+            let (a, b) = (round_half_away(v), v.round());
+            assert!(a == b || (a.is_nan() && b.is_nan()), "{v}: {a} vs {b}");
+        }
+    }
 
     #[test]
     fn laz_chunks_are_counted_as_laz_counts_them() {

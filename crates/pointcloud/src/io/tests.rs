@@ -613,9 +613,13 @@ fn reference_records(c: &PointCloud, ply_double_xyz: Option<bool>) -> Vec<u8> {
                 continue;
             };
             match col {
-                Col::X | Col::Y | Col::Z if !double => b.extend_from_slice(&(v as f32).to_le_bytes()),
+                Col::X | Col::Y | Col::Z if !double => {
+                    b.extend_from_slice(&(v as f32).to_le_bytes())
+                }
                 Col::Reflectance => b.extend_from_slice(&(v as f32).to_le_bytes()),
-                Col::Red | Col::Green | Col::Blue | Col::LaserId | Col::ReturnType => b.push(v as u8),
+                Col::Red | Col::Green | Col::Blue | Col::LaserId | Col::ReturnType => {
+                    b.push(v as u8)
+                }
                 Col::ScanId => b.extend_from_slice(&(v as u32).to_le_bytes()),
                 Col::PassId => b.extend_from_slice(&(v as u16).to_le_bytes()),
                 Col::ClusterId | Col::Label => b.extend_from_slice(&(v as i32).to_le_bytes()),
@@ -638,14 +642,19 @@ fn bulk_binary_writers_give_the_per_value_bytes_on_any_thread_count() {
         let double = cloud.origin != [0.0; 3];
         let mut outs = Vec::new();
         for threads in [1, 3] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
             let dir = tmp();
             let bytes: Vec<Vec<u8>> = pool.install(|| {
                 ["a.ply", "a.npy"]
                     .iter()
                     .map(|f| {
                         let p = dir.path().join(f);
-                        let mut w = create_writer(&p, None, cloud, n as u64, &WriteOptions::default()).unwrap();
+                        let mut w =
+                            create_writer(&p, None, cloud, n as u64, &WriteOptions::default())
+                                .unwrap();
                         let head: Vec<usize> = (0..40_000).collect();
                         let tail: Vec<usize> = (40_000..n).collect();
                         w.write_chunk(&cloud.select(&head)).unwrap();
@@ -660,9 +669,17 @@ fn bulk_binary_writers_give_the_per_value_bytes_on_any_thread_count() {
         assert_eq!(outs[0], outs[1], "{name}: 1 and 3 threads");
         let (ply, npy) = (&outs[0][0], &outs[0][1]);
         let want = reference_records(cloud, Some(double));
-        assert_eq!(&ply[ply.len() - want.len()..], &want[..], "{name}: PLY records");
+        assert_eq!(
+            &ply[ply.len() - want.len()..],
+            &want[..],
+            "{name}: PLY records"
+        );
         let want = reference_records(cloud, None);
-        assert_eq!(&npy[npy.len() - want.len()..], &want[..], "{name}: NPY records");
+        assert_eq!(
+            &npy[npy.len() - want.len()..],
+            &want[..],
+            "{name}: NPY records"
+        );
         // And the readers' column-by-column blocks give the cloud back exactly.
         let dir = tmp();
         for f in ["b.ply", "b.npy", "b.txt"] {
@@ -697,7 +714,7 @@ fn txt_blocks_keep_line_numbers_and_rows_before_a_bad_line() {
     assert_eq!(c.position(123_456), [123_456.25, 4.0, 0.5]);
     assert_eq!(c.reflectance.as_ref().unwrap()[99_999], 99.0);
     // The bad line: its number counted through every kind of line.
-    let bad_row = 150_000;
+    let bad_row: usize = 150_000;
     let line = 3 + bad_row + 2 * bad_row.div_ceil(1000);
     let mut lines: Vec<&str> = s.split('\n').collect();
     let owned = "1 2 oops 4".to_string();
