@@ -367,7 +367,9 @@ pub fn georeference_to_file(
 /// Output blocks queued for the writer thread (bounded memory: this many blocks at most).
 const WRITE_QUEUE_BLOCKS: usize = 4;
 
-/// A message to the writer thread of [`georeference_to_file`].
+/// A message to the writer thread of [`georeference_to_file`] (one per block of ~2¹⁸ points:
+/// the size of the variants does not matter).
+#[allow(clippy::large_enum_variant)]
 enum Msg {
     /// An output block of pass `.0`.
     Block(usize, PointCloud),
