@@ -24,6 +24,7 @@ Examples:
   fruitcloud georef --lidar capture.pcap --gnss track.txt --preset grap-mtls -o row.las
   fruitcloud detect row.las --gt annotations/ -o detections.json --json
   fruitcloud convert cloud.ply cloud.las            # any cloud format to any other
+  fruitcloud orchard orchard.toml -o results/       # every row of a manifest → GIS map, trees.csv
   fruitcloud params                                 # every stage's defaults as TOML";
 
 #[derive(Subcommand)]
@@ -50,6 +51,8 @@ enum Command {
     Rgbd(cmd::rgbd::Args),
     /// Simulate an orchard row scanned by a virtual MTLS, cameras and RGB-D.
     Simulate(cmd::simulate::Args),
+    /// A whole orchard from a manifest: every row's chain, trees.csv, GeoPackage, GeoJSON, map.
+    Orchard(cmd::orchard::Args),
     /// Run the whole chain on a simulated row (no files needed).
     Demo(cmd::demo::Args),
     /// Build the HTML report of a run folder.
@@ -74,6 +77,7 @@ fn main() {
         Command::Project(a) => cmd::project::run(a),
         Command::Rgbd(a) => cmd::rgbd::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Orchard(a) => cmd::orchard::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Report(a) => cmd::report::run(a),
         Command::Convert(a) => cmd::convert::run(a),

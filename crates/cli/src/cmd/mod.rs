@@ -8,6 +8,7 @@ pub mod demo;
 pub mod detect;
 pub mod eval;
 pub mod georef;
+pub mod orchard;
 pub mod params;
 pub mod project;
 pub mod report;

@@ -65,6 +65,7 @@ pub fn run(args: Args) -> Result<()> {
         "train_sfm",
         &project::fp_train::FpTrainConfig::default(),
     )?;
+    section(&mut t, "orchard", &orchard::ManifestDefaults::default())?;
     // Each stage adds its section here as its library Config lands.
     if let Some(name) = &args.section {
         let v = t.get(name).ok_or_else(|| {

@@ -24,6 +24,7 @@ Examples:
   fruitcloud simulate --cameras --masks-only --resolution 5184x3456 --out p7/
                                       # 582 full-size masks (11 trees), no photos/: P7 speed input
   fruitcloud simulate --trees 1 --rgbd --out kinect/      # Kinect v2-like captures
+  fruitcloud simulate --rows 3 --trees 11 --seed 9 --out orchard/  # 3 rows + orchard.toml
 
 Writes lidar/<pass>.pcap and .mcap (VLP-16 packets, PPS-locked clock, $GPRMC position packets),
 gnss/<pass>.txt (GRAP TXT, 20 Hz) and .nmea, gt/annotations/TreeNN/*.txt, gt/field_counts.csv,
@@ -36,6 +37,9 @@ With --masks-only: the same masks, sidecars, truth masks, camera files and SfM p
 labels (the same bytes as the full render) without photos/ and without colour in the SfM cloud:
 primary rays and labels only, where a fruit may be seen.
 With --rgbd: rgbd/color, depth (16-bit mm), ir, cloud, boxes, cameras (see the sim crate docs).
+With --rows R: R parallel rows in row_1/ … row_R/ (each as above, its own seed derived from
+--seed), row i moved (i − 1) × --row-spacing east, row_i/trees.txt (tree boundaries from the
+trunk positions) and orchard.toml, a manifest ready for `fruitcloud orchard`.
 World frame: UTM zone 31N. Without --passes, LiDAR passes h1-e,h1-w are simulated unless
 --cameras or --rgbd is given.")]
 pub struct Args {
@@ -71,6 +75,13 @@ pub struct Args {
     /// Segmenter: false blobs on foliage per photo (Poisson mean).
     #[arg(long, value_name = "N")]
     false_blobs: Option<f64>,
+    /// Simulate an orchard of R parallel rows (LiDAR passes only) and write orchard.toml.
+    #[arg(long, value_name = "R", conflicts_with_all = ["cameras", "rgbd"])]
+    rows: Option<usize>,
+    /// With --rows: distance between neighbouring row centre lines [m] (default: twice the
+    /// scanner's distance from the row, [simulate.mtls] distance_from_row_m: 4.8 m).
+    #[arg(long, value_name = "M", requires = "rows")]
+    row_spacing: Option<f64>,
     /// Output directory (created).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -111,6 +122,9 @@ pub fn run(args: Args) -> Result<()> {
         None if args.cameras || args.rgbd => Vec::new(),
         None => PassSpec::parse_list("h1-e,h1-w")?,
     };
+    if let Some(rows) = args.rows {
+        return run_rows(&args, &cfg, &passes, rows);
+    }
     let opts = RunOptions {
         passes,
         ..RunOptions::default()
@@ -193,6 +207,55 @@ pub fn run(args: Args) -> Result<()> {
         args.out.display()
     );
     args.common.emit(&summary)
+}
+
+/// `--rows`: an orchard of parallel rows and its manifest (`orchard::simulate`).
+fn run_rows(args: &Args, cfg: &SimConfig, passes: &[PassSpec], rows: usize) -> Result<()> {
+    let bar: Mutex<Option<(String, ProgressBar)>> = Mutex::new(None);
+    let t0 = Instant::now();
+    let s = orchard::simulate::simulate_rows(
+        cfg,
+        passes,
+        rows,
+        args.row_spacing,
+        &args.out,
+        &|row, stage, done, total| {
+            let label = format!("row {row} {stage}");
+            let mut b = bar.lock().expect("progress lock");
+            if b.as_ref().is_none_or(|(s, _)| *s != label) {
+                if let Some((_, old)) = b.take() {
+                    old.finish();
+                }
+                *b = Some((label.clone(), progress(total, &label)));
+            }
+            if let Some((_, pb)) = b.as_ref() {
+                pb.set_position(done);
+            }
+        },
+    )?;
+    if let Some((_, pb)) = bar.lock().expect("progress lock").take() {
+        pb.finish();
+    }
+    for (i, r) in s.rows.iter().enumerate() {
+        crate::say!(
+            "row_{}: seed {}, {} trees, {} fruits, {} passes, {} files",
+            i + 1,
+            r.seed,
+            r.trees,
+            r.fruits,
+            r.passes.len(),
+            r.files.len()
+        );
+    }
+    crate::say!(
+        "{} rows {:.2} m apart in {}; manifest {} ({:.1} s)",
+        s.rows.len(),
+        s.row_spacing_m,
+        args.out.display(),
+        s.manifest.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    args.common.emit(&s)
 }
 
 /// `WxH` → (W, H), both ≥ 1.
