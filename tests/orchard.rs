@@ -109,7 +109,7 @@ fn simulate_rows_writes_offset_rows_and_a_manifest() {
             .unwrap()
     };
     let (a, b) = (scene("row_1"), scene("row_2"));
-    let e = |s: &serde_json::Value| s["trees"][0]["base_utm"][0].as_f64().unwrap();
+    let e = |s: &serde_json::Value| s["config"]["scene"]["utm_origin"][0].as_f64().unwrap();
     // Default spacing: twice the scanner's 2.4 m distance from the row.
     assert!((e(&b) - e(&a) - 4.8).abs() < 1e-9, "{} {}", e(&a), e(&b));
     assert_ne!(a["config"]["seed"], b["config"]["seed"]);
@@ -155,13 +155,17 @@ fn orchard_chain_reruns_nothing_and_force_redoes_all() {
 
     // The GeoPackage and the GeoJSON through GDAL.
     if let Some(py) = support::peer_python(&["pyogrio"]) {
-        let script = "import sys, json, pyogrio\n\
+        let script = "import sys, json, pyogrio, pyogrio.raw\n\
             g = sys.argv[1]\n\
             layers = sorted(l[0] for l in pyogrio.list_layers(g))\n\
             out = {'layers': layers}\n\
             for l in layers:\n\
             \x20   info = pyogrio.read_info(g, layer=l)\n\
-            \x20   out[l] = {'n': int(info['features']), 'crs': info['crs'], 'fields': list(info['fields'])}\n\
+            \x20   meta, _, _, cols = pyogrio.raw.read(g, layer=l)\n\
+            \x20   d = dict(zip(meta['fields'], cols))\n\
+            \x20   out[l] = {'n': int(info['features']), 'crs': info['crs'], 'fields': list(info['fields']),\n\
+            \x20             'k': int(d['k'].sum()) if 'k' in d else None,\n\
+            \x20             'detections': int(d['detections'].sum()) if 'detections' in d else None}\n\
             for f in ('fruit', 'trees'):\n\
             \x20   info = pyogrio.read_info(sys.argv[2] + '/' + f + '.geojson')\n\
             \x20   out[f + '_geojson'] = {'n': int(info['features']), 'crs': info['crs']}\n\
@@ -178,18 +182,16 @@ fn orchard_chain_reruns_nothing_and_force_redoes_all() {
         assert_eq!(v["layers"], serde_json::json!(["fruit", "rows", "trees"]), "{v}");
         assert_eq!(v["trees"]["n"], 2, "{v}");
         assert_eq!(v["rows"]["n"], 2, "{v}");
+        // One point per detection (k fruits each): Σk of the fruit layer = the detections, and
+        // so do the trees' and the rows' detection counts.
+        assert_eq!(v["fruit"]["k"].as_u64(), Some(detections), "{v}");
+        assert_eq!(v["rows"]["detections"].as_u64(), Some(detections), "{v}");
+        assert_eq!(v["trees"]["detections"].as_u64(), Some(csv_det), "{v}");
         let n_fruit = v["fruit"]["n"].as_u64().unwrap();
-        let orchard: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(out.join("orchard.json")).unwrap()).unwrap();
-        let n_det: u64 = orchard["rows"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|r| r["detections"].as_u64().unwrap())
-            .sum();
-        // One point per detection; a detection of k fruits counts k.
-        assert!(n_fruit <= n_det && n_fruit > 0, "{v} vs {n_det}");
-        assert!(v["fruit"]["crs"].as_str().unwrap().contains("32631"), "{v}");
+        assert!(n_fruit > 0 && n_fruit <= detections, "{v}");
+        for l in ["fruit", "trees", "rows"] {
+            assert_eq!(v[l]["crs"], "EPSG:32631", "{v}");
+        }
         for f in ["row", "tree", "passes", "diameter_mm", "mass_g", "score"] {
             assert!(
                 v["fruit"]["fields"]
@@ -201,7 +203,11 @@ fn orchard_chain_reruns_nothing_and_force_redoes_all() {
             );
         }
         assert_eq!(v["fruit_geojson"]["n"].as_u64(), Some(n_fruit));
-        assert!(v["fruit_geojson"]["crs"].as_str().unwrap().contains("4326"), "{v}");
+        // WGS84 longitude/latitude (+ ellipsoidal height for the fruit points: EPSG:4979).
+        for l in ["fruit_geojson", "trees_geojson"] {
+            let crs = v[l]["crs"].as_str().unwrap();
+            assert!(crs == "EPSG:4326" || crs == "EPSG:4979", "{v}");
+        }
         assert_eq!(v["trees_geojson"]["n"], 2);
     }
 

@@ -31,7 +31,9 @@
 //! `[yield]` are laid key by key over the libraries' defaults (the detection preset for
 //! `[detect]`), as `--config` files are ([`pointcloud::config::overlay_on`]); a pass's
 //! `[row.pass.georef]` is laid over the resolved `[georef]`. `fruitcloud params --section
-//! orchard` prints the resolved defaults ([`ManifestDefaults`]).
+//! orchard` prints the resolved defaults ([`ManifestDefaults`]), each manifest table under
+//! `orchard.` (`[orchard.detect]` there is the manifest's `[detect]`, `[orchard.orchard]` its
+//! `[orchard]`, `[orchard.row]` the defaults of a `[[row]]`).
 
 use crate::error::{Error, Result};
 use cluster::canopy::CanopyConfig;
@@ -533,6 +535,35 @@ mod tests {
         let e = parse(&d.path().join("o.toml"), &text).unwrap_err().to_string();
         assert!(e.contains("capture") && e.contains("gone.pcap"), "{e}");
         assert!(e.contains("line 11"), "{e}");
+    }
+
+    #[test]
+    fn the_readme_example_resolves() {
+        let readme = include_str!("../../../README.md");
+        let after = readme
+            .split_once("A manifest, by hand")
+            .expect("the README's example manifest")
+            .1;
+        let text = after
+            .split_once("```toml\n")
+            .unwrap()
+            .1
+            .split_once("```")
+            .unwrap()
+            .0;
+        let d = tempfile::tempdir().unwrap();
+        let r = d.path().join("r01");
+        std::fs::create_dir_all(r.join("annotations")).unwrap();
+        for f in ["field_counts.csv", "east.pcap", "east.txt", "west.pcap", "west.txt"] {
+            std::fs::write(r.join(f), b"x").unwrap();
+        }
+        let m = parse(&d.path().join("orchard.toml"), text).unwrap();
+        assert_eq!(m.rows[0].passes.len(), 2);
+        let w = &m.rows[0].passes[1];
+        assert_eq!(w.georef.lever_arm_m, [0.0, 0.3, 0.06]);
+        assert_eq!(w.georef.time_offset_s, 0.02);
+        assert_eq!(m.rows[0].passes[0].georef.time_offset_s, 0.0);
+        assert_eq!(m.detect.mass.cultivar, "fuji");
     }
 
     #[test]

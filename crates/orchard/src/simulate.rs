@@ -10,8 +10,9 @@
 //! - Row `i`'s seed is [`row_seed`]`(seed, i)` (a SplitMix64 step of the master seed and the row
 //!   number): rows differ, and the same master seed gives the same orchard.
 //! - The manifest cuts the trees with a boundaries file `row_<i>/trees.txt` (`E N` per line:
-//!   halfway between neighbouring trunks and half a spacing beyond the end trunks, from the
-//!   scene's trunk positions — a planting plan), names the annotations and field counts, and
+//!   halfway between neighbouring trunks and, beyond the end trunks, the canopy's half length
+//!   (at least half the largest tree spacing), from the scene's trunk positions — a planting
+//!   plan), names the annotations and field counts, and
 //!   sets each pass's lever arm from its sensor height.
 
 use crate::error::{Error, Result};
@@ -67,32 +68,19 @@ fn trunks(scene_json: &Path) -> Result<Vec<[f64; 2]>> {
         .collect()
 }
 
-/// Boundaries around trunk positions (E, N): midpoints, and half a spacing beyond the ends
-/// (`spacing` for a single trunk).
-fn boundaries(trunks: &[[f64; 2]], spacing: f64, dir: [f64; 2]) -> Vec<[f64; 2]> {
+/// Boundaries around trunk positions (E, N) along the unit direction `dir`: midpoints between
+/// neighbours, and `end` metres beyond the end trunks (the end trees have no neighbour to share
+/// their canopy with).
+fn boundaries(trunks: &[[f64; 2]], end: f64, dir: [f64; 2]) -> Vec<[f64; 2]> {
     let mid = |a: [f64; 2], b: [f64; 2]| [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
     let step = |p: [f64; 2], d: f64| [p[0] + d * dir[0], p[1] + d * dir[1]];
-    match trunks.len() {
-        0 => vec![],
-        1 => vec![
-            step(trunks[0], -spacing / 2.0),
-            step(trunks[0], spacing / 2.0),
-        ],
-        n => {
-            let first = [
-                2.0 * trunks[0][0] - mid(trunks[0], trunks[1])[0],
-                2.0 * trunks[0][1] - mid(trunks[0], trunks[1])[1],
-            ];
-            let last = [
-                2.0 * trunks[n - 1][0] - mid(trunks[n - 2], trunks[n - 1])[0],
-                2.0 * trunks[n - 1][1] - mid(trunks[n - 2], trunks[n - 1])[1],
-            ];
-            let mut b = vec![first];
-            b.extend(trunks.windows(2).map(|w| mid(w[0], w[1])));
-            b.push(last);
-            b
-        }
-    }
+    let (Some(&first), Some(&last)) = (trunks.first(), trunks.last()) else {
+        return vec![];
+    };
+    let mut b = vec![step(first, -end)];
+    b.extend(trunks.windows(2).map(|w| mid(w[0], w[1])));
+    b.push(step(last, end));
+    b
 }
 
 /// Simulates `rows` rows of `cfg` into `out_dir` (see the module docs). `progress(row, stage,
@@ -146,12 +134,14 @@ pub fn simulate_rows(
         .map_err(|e| Error::Parameter(format!("simulating {id}: {e}")))?;
         // The trees run along local +y (north).
         let t = trunks(&dir.join("scene.json"))?;
-        let mean_gap = match t.len() {
-            0 | 1 => (c.scene.tree_spacing_m[0] + c.scene.tree_spacing_m[1]) / 2.0,
-            n => ((t[n - 1][1] - t[0][1]) / (n - 1) as f64).abs(),
-        };
+        // Beyond the end trunks: the canopy's reach, at least half a tree spacing.
+        let end = c
+            .scene
+            .canopy
+            .half_length_m
+            .max(c.scene.tree_spacing_m[1] / 2.0);
         let mut b = String::from("# Tree boundaries (E N, UTM m) from the planting plan.\n");
-        for p in boundaries(&t, mean_gap, [0.0, 1.0]) {
+        for p in boundaries(&t, end, [0.0, 1.0]) {
             let _ = writeln!(b, "{:.3} {:.3}", p[0], p[1]);
         }
         pointcloud::atomic::write_bytes(dir.join("trees.txt"), b.as_bytes())?;
@@ -195,10 +185,11 @@ mod tests {
 
     #[test]
     fn boundaries_are_midpoints_and_half_gaps() {
-        let b = boundaries(&[[0.0, 0.0], [0.0, 1.0], [0.0, 3.0]], 1.0, [0.0, 1.0]);
+        let b = boundaries(&[[0.0, 0.0], [0.0, 1.0], [0.0, 3.0]], 0.5, [0.0, 1.0]);
         let n: Vec<f64> = b.iter().map(|p| p[1]).collect();
-        assert_eq!(n, vec![-0.5, 0.5, 2.0, 4.0]);
-        let b = boundaries(&[[5.0, 2.0]], 0.9, [0.0, 1.0]);
-        assert_eq!(b, vec![[5.0, 1.55], [5.0, 2.45]]);
+        assert_eq!(n, vec![-0.5, 0.5, 2.0, 3.5]);
+        let b = boundaries(&[[5.0, 2.0]], 0.5, [0.0, 1.0]);
+        assert_eq!(b, vec![[5.0, 1.5], [5.0, 2.5]]);
+        assert!(boundaries(&[], 0.5, [0.0, 1.0]).is_empty());
     }
 }
