@@ -362,22 +362,68 @@ pub fn write_map(dir: &Path, d: &OrchardData) -> Result<()> {
     write_report(dir, d)
 }
 
-/// `report.html`: the orchard's table (the map view is added with the report's map module).
+/// `report.html`: the orchard map (trees coloured by count and by mass, fruit as dots, hover for
+/// values; `report::map`), the summary cards and the per-tree table.
 fn write_report(dir: &Path, d: &OrchardData) -> Result<()> {
-    let mut html = String::from("<!doctype html><meta charset=\"utf-8\"><title>");
-    html.push_str(&esc(&d.name));
-    html.push_str("</title><h1>");
-    html.push_str(&esc(&d.name));
-    html.push_str("</h1><pre>");
-    html.push_str(&esc(&trees_csv(&d.trees)));
-    html.push_str("</pre>\n");
-    pointcloud::atomic::write_bytes(dir.join("report.html"), html.as_bytes())?;
+    use report::map::{MapTree, OrchardReport, orchard_report_html};
+    let j = orchard_json(d);
+    let kg = |v: Option<f64>| v.map(|x| format!("{x:.2} kg")).unwrap_or_else(|| "—".into());
+    let mut cards = vec![
+        ("rows".to_string(), d.rows.len().to_string()),
+        ("trees".to_string(), d.trees.len().to_string()),
+        ("fruit detected".to_string(), j.detections.to_string()),
+        ("mass detected".to_string(), kg(Some(j.mass_kg_detected))),
+        ("mass count-corrected".to_string(), kg(j.mass_kg_count_corrected)),
+    ];
+    cards.push((
+        "yield model".to_string(),
+        match (j.yield_rmse, &j.yield_no_model) {
+            (Some(r), _) => format!("LOO RMSE {:.1} %", 100.0 * r),
+            (None, _) => "none (see notes)".to_string(),
+        },
+    ));
+    let header: Vec<String> = TREES_CSV_HEADER.split(',').map(str::to_string).collect();
+    let csv = trees_csv(&d.trees);
+    let rows: Vec<Vec<String>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let mut notes = vec![
+        "mass_kg_detected: Σ of the masses of the fruit seen and sized (density · shape factor · \
+         πd³/6 per fruit, cluster::mass) — a lower bound. mass_kg_count_corrected: their mean \
+         mass × the yield model's predicted count (every fruit on the tree, seen or not)."
+            .to_string(),
+        "The map colours by mass_kg_count_corrected where there is a yield model, by \
+         mass_kg_detected otherwise."
+            .to_string(),
+    ];
+    notes.extend(d.notes.iter().cloned());
+    let r = OrchardReport {
+        title: d.name.clone(),
+        subtitle: format!(
+            "fruitcloud orchard {} — UTM EPSG:{}",
+            env!("CARGO_PKG_VERSION"),
+            j.epsg
+        ),
+        cards,
+        trees: d
+            .trees
+            .iter()
+            .map(|t| MapTree {
+                row: t.row.clone(),
+                tree: t.tree,
+                polygon: t.polygon.clone(),
+                detections: u32::try_from(t.detections).unwrap_or(u32::MAX),
+                predicted: t.predicted,
+                mass_kg: t.mass_kg_count_corrected().or(t.mass_kg_detected()),
+            })
+            .collect(),
+        fruit: d.fruit.iter().map(|f| [f.position[0], f.position[1]]).collect(),
+        table_header: header,
+        table_rows: rows,
+        notes,
+    };
+    pointcloud::atomic::write_bytes(dir.join("report.html"), orchard_report_html(&r).as_bytes())?;
     Ok(())
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
