@@ -103,7 +103,10 @@ fn simulate_rows_writes_offset_rows_and_a_manifest() {
     let o = orchard_sim();
     let manifest = std::fs::read_to_string(o.join("orchard.toml")).unwrap();
     assert!(manifest.contains("id = \"row_1\"") && manifest.contains("id = \"row_2\""));
-    assert!(manifest.contains("capture = \"row_2/lidar/h1-w.pcap\""), "{manifest}");
+    assert!(
+        manifest.contains("capture = \"row_2/lidar/h1-w.pcap\""),
+        "{manifest}"
+    );
     let scene = |r: &str| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(o.join(r).join("scene.json")).unwrap())
             .unwrap()
@@ -179,7 +182,11 @@ fn orchard_chain_reruns_nothing_and_force_redoes_all() {
             ],
         );
         let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
-        assert_eq!(v["layers"], serde_json::json!(["fruit", "rows", "trees"]), "{v}");
+        assert_eq!(
+            v["layers"],
+            serde_json::json!(["fruit", "rows", "trees"]),
+            "{v}"
+        );
         assert_eq!(v["trees"]["n"], 2, "{v}");
         assert_eq!(v["rows"]["n"], 2, "{v}");
         // One point per detection (k fruits each): Σk of the fruit layer = the detections, and
@@ -216,7 +223,10 @@ fn orchard_chain_reruns_nothing_and_force_redoes_all() {
     assert_eq!(second["steps_run"], 0, "{second:#}");
     assert_eq!(second["steps_reused"], 7);
     assert!(
-        second["notes"][0].as_str().unwrap().contains("nothing changed"),
+        second["notes"][0]
+            .as_str()
+            .unwrap()
+            .contains("nothing changed"),
         "{second:#}"
     );
     assert_same(&files, &read_files(&out), "rerun");
@@ -251,7 +261,13 @@ fn deleted_outputs_and_killed_steps_rerun_only_what_is_needed() {
         .unwrap()
         .iter()
         .filter(|s| s["reused"] == false)
-        .map(|s| format!("{}/{}", s["row"].as_str().unwrap(), s["step"].as_str().unwrap()))
+        .map(|s| {
+            format!(
+                "{}/{}",
+                s["row"].as_str().unwrap(),
+                s["step"].as_str().unwrap()
+            )
+        })
         .collect();
     assert_eq!(ran, ["row_1/detect", "row_2/canopy"], "{again:#}");
     assert!(!a.join("steps/row_2/.canopy.tmp").exists());
@@ -261,7 +277,10 @@ fn deleted_outputs_and_killed_steps_rerun_only_what_is_needed() {
     let changed = o.join("changed_mass.toml");
     let text = std::fs::read_to_string(o.join("orchard.toml"))
         .unwrap()
-        .replace("[georef.gnss]", "[detect.mass]\ncultivar = \"golab\"\n\n[georef.gnss]");
+        .replace(
+            "[georef.gnss]",
+            "[detect.mass]\ncultivar = \"golab\"\n\n[georef.gnss]",
+        );
     std::fs::write(&changed, text).unwrap();
     let c = run_orchard(&changed, &a, &[]);
     let ran: Vec<String> = c["steps"]
@@ -269,9 +288,19 @@ fn deleted_outputs_and_killed_steps_rerun_only_what_is_needed() {
         .unwrap()
         .iter()
         .filter(|s| s["reused"] == false)
-        .map(|s| format!("{}/{}", s["row"].as_str().unwrap(), s["step"].as_str().unwrap()))
+        .map(|s| {
+            format!(
+                "{}/{}",
+                s["row"].as_str().unwrap(),
+                s["step"].as_str().unwrap()
+            )
+        })
         .collect();
-    assert_eq!(ran, ["row_1/detect", "row_2/detect", "_orchard/orchard"], "{c:#}");
+    assert_eq!(
+        ran,
+        ["row_1/detect", "row_2/detect", "_orchard/orchard"],
+        "{c:#}"
+    );
 }
 
 #[test]
@@ -314,7 +343,11 @@ fn bad_manifests_name_the_file_and_the_key() {
     );
     check(
         "bad_trees.toml",
-        base.replacen("trees = \"row_1/trees.txt\"", "trees = \"row_1/nope.txt\"", 1),
+        base.replacen(
+            "trees = \"row_1/trees.txt\"",
+            "trees = \"row_1/nope.txt\"",
+            1,
+        ),
         &["trees", "nope.txt"],
     );
 }

@@ -339,29 +339,14 @@ pub fn parse(path: &Path, text: &str) -> Result<Manifest> {
                 .into(),
         ));
     }
-    let decode: DecodeConfig = overlay(
-        path,
-        text,
-        "decode",
-        &DecodeConfig::default(),
-        &file.decode,
-    )?;
-    let georef: GeorefConfig = overlay(
-        path,
-        text,
-        "georef",
-        &GeorefConfig::default(),
-        &file.georef,
-    )?;
+    let decode: DecodeConfig =
+        overlay(path, text, "decode", &DecodeConfig::default(), &file.decode)?;
+    let georef: GeorefConfig =
+        overlay(path, text, "georef", &GeorefConfig::default(), &file.georef)?;
     let detect: DetectConfig = overlay(path, text, "detect", &preset.config(), &file.detect)?;
     cluster::mass::MassModel::new(&detect.mass).map_err(|e| merr(format!("[detect.mass]: {e}")))?;
-    let canopy: CanopyConfig = overlay(
-        path,
-        text,
-        "canopy",
-        &CanopyConfig::default(),
-        &file.canopy,
-    )?;
+    let canopy: CanopyConfig =
+        overlay(path, text, "canopy", &CanopyConfig::default(), &file.canopy)?;
     let yield_model: YieldConfig = overlay(
         path,
         text,
@@ -374,7 +359,11 @@ pub fn parse(path: &Path, text: &str) -> Result<Manifest> {
     }
     let exists = |what: String, p: &Path, dir_ok: bool| -> Result<PathBuf> {
         let full = dir.join(p);
-        let ok = if dir_ok { full.exists() } else { full.is_file() };
+        let ok = if dir_ok {
+            full.exists()
+        } else {
+            full.is_file()
+        };
         if ok {
             Ok(full)
         } else {
@@ -440,8 +429,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Manifest> {
                 )));
             }
             let gnss = exists(format!("{pn} gnss"), &p.gnss, false)?;
-            let mut g: GeorefConfig =
-                overlay(path, text, "row.pass.georef", &georef, &p.georef)?;
+            let mut g: GeorefConfig = overlay(path, text, "row.pass.georef", &georef, &p.georef)?;
             if let Some(name) = &p.preset {
                 g.apply_preset(name)
                     .map_err(|e| merr(format!("{pn} preset: {e}")))?;
@@ -517,13 +505,17 @@ mod tests {
     fn unknown_key_names_file_key_and_line() {
         let d = setup();
         let text = GOOD.replace("side = \"E\"", "side = \"E\"\nlevr_arm = 1");
-        let e = parse(&d.path().join("o.toml"), &text).unwrap_err().to_string();
+        let e = parse(&d.path().join("o.toml"), &text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("o.toml"), "{e}");
         assert!(e.contains("levr_arm"), "{e}");
         assert!(e.contains("line 15"), "{e}");
         // In a stage section (overlay).
         let text = GOOD.replace("utm_zone = \"31N\"", "utm_zone = \"31N\"\nsmoth = 3");
-        let e = parse(&d.path().join("o.toml"), &text).unwrap_err().to_string();
+        let e = parse(&d.path().join("o.toml"), &text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("[georef]") && e.contains("smoth"), "{e}");
         assert!(e.contains("line 6"), "{e}");
     }
@@ -532,7 +524,9 @@ mod tests {
     fn missing_file_names_key_and_path() {
         let d = setup();
         let text = GOOD.replace("a.pcap", "gone.pcap");
-        let e = parse(&d.path().join("o.toml"), &text).unwrap_err().to_string();
+        let e = parse(&d.path().join("o.toml"), &text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("capture") && e.contains("gone.pcap"), "{e}");
         assert!(e.contains("line 11"), "{e}");
     }
@@ -554,7 +548,13 @@ mod tests {
         let d = tempfile::tempdir().unwrap();
         let r = d.path().join("r01");
         std::fs::create_dir_all(r.join("annotations")).unwrap();
-        for f in ["field_counts.csv", "east.pcap", "east.txt", "west.pcap", "west.txt"] {
+        for f in [
+            "field_counts.csv",
+            "east.pcap",
+            "east.txt",
+            "west.pcap",
+            "west.txt",
+        ] {
             std::fs::write(r.join(f), b"x").unwrap();
         }
         let m = parse(&d.path().join("orchard.toml"), text).unwrap();
@@ -571,10 +571,14 @@ mod tests {
         let d = setup();
         let row = GOOD.split_once("[[row]]").unwrap().1;
         let text = format!("{GOOD}\n[[row]]{row}");
-        let e = parse(&d.path().join("o.toml"), &text).unwrap_err().to_string();
+        let e = parse(&d.path().join("o.toml"), &text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("used by an earlier row"), "{e}");
         let text = GOOD.replace("name = \"t\"", "name = \"t\"\ndetect_preset = \"p9\"");
-        let e = parse(&d.path().join("o.toml"), &text).unwrap_err().to_string();
+        let e = parse(&d.path().join("o.toml"), &text)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("detect_preset"), "{e}");
     }
 }

@@ -227,7 +227,11 @@ pub fn orchard_json(d: &OrchardData) -> OrchardJson {
         rows: d.rows.clone(),
         trees: d.trees.len(),
         detections: d.rows.iter().map(|r| r.detections).sum(),
-        mass_kg_detected: d.trees.iter().filter_map(TreeRecord::mass_kg_detected).sum(),
+        mass_kg_detected: d
+            .trees
+            .iter()
+            .filter_map(TreeRecord::mass_kg_detected)
+            .sum(),
         mass_kg_count_corrected: (!corrected.is_empty()).then(|| corrected.iter().sum()),
         yield_rmse: d.yield_rmse,
         yield_no_model: d.yield_no_model.clone(),
@@ -367,13 +371,19 @@ pub fn write_map(dir: &Path, d: &OrchardData) -> Result<()> {
 fn write_report(dir: &Path, d: &OrchardData) -> Result<()> {
     use report::map::{MapTree, OrchardReport, orchard_report_html};
     let j = orchard_json(d);
-    let kg = |v: Option<f64>| v.map(|x| format!("{x:.2} kg")).unwrap_or_else(|| "—".into());
+    let kg = |v: Option<f64>| {
+        v.map(|x| format!("{x:.2} kg"))
+            .unwrap_or_else(|| "—".into())
+    };
     let mut cards = vec![
         ("rows".to_string(), d.rows.len().to_string()),
         ("trees".to_string(), d.trees.len().to_string()),
         ("fruit detected".to_string(), j.detections.to_string()),
         ("mass detected".to_string(), kg(Some(j.mass_kg_detected))),
-        ("mass count-corrected".to_string(), kg(j.mass_kg_count_corrected)),
+        (
+            "mass count-corrected".to_string(),
+            kg(j.mass_kg_count_corrected),
+        ),
     ];
     cards.push((
         "yield model".to_string(),
@@ -419,7 +429,11 @@ fn write_report(dir: &Path, d: &OrchardData) -> Result<()> {
                 mass_kg: t.mass_kg_count_corrected().or(t.mass_kg_detected()),
             })
             .collect(),
-        fruit: d.fruit.iter().map(|f| [f.position[0], f.position[1]]).collect(),
+        fruit: d
+            .fruit
+            .iter()
+            .map(|f| [f.position[0], f.position[1]])
+            .collect(),
         table_header: header,
         table_rows: rows,
         notes,

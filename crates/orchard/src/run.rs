@@ -245,7 +245,8 @@ fn georef_step(m: &Manifest, row: &Row, dir: &Path) -> Result<()> {
             Trees::File(f) => TreeSplit::File(f.clone()),
         }),
     };
-    let report = georef::georeference_to_file(&mut passes, &opts, &mut |_| {}).map_err(|e| err(&e))?;
+    let report =
+        georef::georeference_to_file(&mut passes, &opts, &mut |_| {}).map_err(|e| err(&e))?;
     let out = GeorefOut {
         frame,
         axis,
@@ -338,7 +339,8 @@ fn canopy_step(m: &Manifest, row: &Row, georef_dir: &Path, dir: &Path) -> Result
                 return Ok(empty);
             }
             let cloud = pointcloud::io::read(&georef_dir.join(&t.file), None)?;
-            let c = cluster::canopy::canopy_geometry(&cloud.positions(), &cfg).map_err(|e| err(&e))?;
+            let c =
+                cluster::canopy::canopy_geometry(&cloud.positions(), &cfg).map_err(|e| err(&e))?;
             let polygon = footprint(&c);
             Ok(TreeCanopy {
                 points: t.points,
@@ -366,7 +368,12 @@ fn footprint(c: &cluster::canopy::CanopyGeometry) -> Vec<[f64; 2]> {
         .iter()
         .map(|s| world(s.u_start + half, s.v_max))
         .collect();
-    ring.extend(c.slices.iter().rev().map(|s| world(s.u_start + half, s.v_min)));
+    ring.extend(
+        c.slices
+            .iter()
+            .rev()
+            .map(|s| world(s.u_start + half, s.v_min)),
+    );
     if let Some(&first) = ring.first() {
         ring.push(first);
     }
@@ -420,9 +427,13 @@ fn run_row(m: &Manifest, row: &Row, store: &Store, opts: &RunOptions<'_>) -> Res
         note(step, if d.reused { Event::Reused } else { Event::Done });
     };
     note("georef", Event::Started);
-    let g = store.run(&row.id, "georef", &georef_inputs(m, row), opts.force, |dir| {
-        georef_step(m, row, dir)
-    })?;
+    let g = store.run(
+        &row.id,
+        "georef",
+        &georef_inputs(m, row),
+        opts.force,
+        |dir| georef_step(m, row, dir),
+    )?;
     done("georef", &g);
     let dep = |c: serde_json::Value| KeyInputs {
         config: c,
@@ -623,7 +634,10 @@ fn orchard_data(m: &Manifest, rows: &[RowSteps]) -> Result<OrchardData> {
             None => Vec::new(),
         };
         if g.trees.is_empty() {
-            notes.push(format!("row {}: no tree found (no trunk, or no boundaries)", r.id));
+            notes.push(format!(
+                "row {}: no tree found (no trunk, or no boundaries)",
+                r.id
+            ));
         }
         let field = match &r.field_counts {
             Some(p) => {
@@ -712,7 +726,12 @@ fn orchard_data(m: &Manifest, rows: &[RowSteps]) -> Result<OrchardData> {
                 passes: f
                     .passes
                     .iter()
-                    .map(|&p| g.sides.get(usize::from(p)).cloned().unwrap_or_else(|| p.to_string()))
+                    .map(|&p| {
+                        g.sides
+                            .get(usize::from(p))
+                            .cloned()
+                            .unwrap_or_else(|| p.to_string())
+                    })
                     .collect::<Vec<_>>()
                     .join(","),
                 diameter_mm: f.diameter_m.map(|d| d * 1000.0),
@@ -747,8 +766,7 @@ fn orchard_data(m: &Manifest, rows: &[RowSteps]) -> Result<OrchardData> {
     let mut yield_no_model = None;
     if counted.is_empty() {
         yield_no_model = Some("no field counts in the manifest".to_string());
-    } else if let Some(why) = cluster::yield_model::no_model_reason(counted.len(), &m.yield_model)
-    {
+    } else if let Some(why) = cluster::yield_model::no_model_reason(counted.len(), &m.yield_model) {
         yield_no_model = Some(why);
     } else {
         let counts: Vec<cluster::yield_model::TreeCount> = counted

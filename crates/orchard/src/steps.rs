@@ -189,11 +189,9 @@ impl Store {
             files.push((rel, m.len()));
         }
         let o = serde_json::to_string_pretty(&Outputs { files }).expect("plain data");
-        pointcloud::atomic::write_bytes(tmp.join("outputs.json"), o.as_bytes())
-            ?;
+        pointcloud::atomic::write_bytes(tmp.join("outputs.json"), o.as_bytes())?;
         // The marker last: a folder without it is never reused.
-        pointcloud::atomic::write_bytes(tmp.join("key"), format!("{key}\n").as_bytes())
-            ?;
+        pointcloud::atomic::write_bytes(tmp.join("key"), format!("{key}\n").as_bytes())?;
         remove_dir(&dir)?;
         std::fs::rename(&tmp, &dir).map_err(|e| Error::io(&dir, e))?;
         Ok(StepDone {

@@ -58,7 +58,11 @@ pub fn run(args: Args) -> Result<()> {
         .progress_chars("=> ");
     let mut bars = BTreeMap::new();
     for r in m.rows.iter().map(|r| r.id.as_str()).chain([ORCHARD_GROUP]) {
-        let n = if r == ORCHARD_GROUP { 1 } else { ROW_STEPS.len() };
+        let n = if r == ORCHARD_GROUP {
+            1
+        } else {
+            ROW_STEPS.len()
+        };
         let pb = multi.add(ProgressBar::new(n as u64));
         pb.set_style(style.clone());
         pb.set_prefix(r.to_string());
