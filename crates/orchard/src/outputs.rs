@@ -375,7 +375,7 @@ fn write_report(dir: &Path, d: &OrchardData) -> Result<()> {
         v.map(|x| format!("{x:.2} kg"))
             .unwrap_or_else(|| "—".into())
     };
-    let mut cards = vec![
+    let cards = vec![
         ("rows".to_string(), d.rows.len().to_string()),
         ("trees".to_string(), d.trees.len().to_string()),
         ("fruit detected".to_string(), j.detections.to_string()),
@@ -384,14 +384,14 @@ fn write_report(dir: &Path, d: &OrchardData) -> Result<()> {
             "mass count-corrected".to_string(),
             kg(j.mass_kg_count_corrected),
         ),
+        (
+            "yield model".to_string(),
+            match j.yield_rmse {
+                Some(r) => format!("LOO RMSE {:.1} %", 100.0 * r),
+                None => "none (see notes)".to_string(),
+            },
+        ),
     ];
-    cards.push((
-        "yield model".to_string(),
-        match (j.yield_rmse, &j.yield_no_model) {
-            (Some(r), _) => format!("LOO RMSE {:.1} %", 100.0 * r),
-            (None, _) => "none (see notes)".to_string(),
-        },
-    ));
     let header: Vec<String> = TREES_CSV_HEADER.split(',').map(str::to_string).collect();
     let csv = trees_csv(&d.trees);
     let rows: Vec<Vec<String>> = csv

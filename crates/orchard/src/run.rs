@@ -664,7 +664,7 @@ fn orchard_data(m: &Manifest, rows: &[RowSteps]) -> Result<OrchardData> {
         let tree_of = |e: f64, n: f64| -> Option<usize> {
             let s = g.axis.s(e, n);
             let k = bounds.partition_point(|&b| b <= s);
-            (k >= 1 && k < bounds.len()).then(|| k - 1)
+            k.checked_sub(1).filter(|_| k < bounds.len())
         };
         let first_tree = trees.len();
         for (i, t) in g.trees.iter().enumerate() {
@@ -698,10 +698,10 @@ fn orchard_data(m: &Manifest, rows: &[RowSteps]) -> Result<OrchardData> {
         }
         if let Some(gt) = &gt {
             for f in gt {
-                if let Some(k) = tree_of(f.center[0], f.center[1]) {
-                    if let Some(n) = trees[first_tree + k].gt_fruits.as_mut() {
-                        *n += 1;
-                    }
+                if let Some(k) = tree_of(f.center[0], f.center[1])
+                    && let Some(n) = trees[first_tree + k].gt_fruits.as_mut()
+                {
+                    *n += 1;
                 }
             }
         }
