@@ -50,13 +50,16 @@ pub const ORCHARD_STEP: &str = "orchard";
 /// Group name of the orchard step.
 pub const ORCHARD_GROUP: &str = "_orchard";
 
+/// A progress callback: `(row id or "_orchard", step, event)`.
+pub type Progress<'a> = dyn Fn(&str, &str, Event) + Sync + 'a;
+
 /// How to run.
 #[derive(Default)]
 pub struct RunOptions<'a> {
     /// Redo every step.
     pub force: bool,
     /// Called as steps start and end: `(row id or "_orchard", step, event)`.
-    pub progress: Option<&'a (dyn Fn(&str, &str, Event) + Sync)>,
+    pub progress: Option<&'a Progress<'a>>,
 }
 
 /// One step of a run.
@@ -846,6 +849,11 @@ fn segment(axis: &RowAxis, s: [f64; 2], half: f64) -> Vec<[f64; 2]> {
     ]
 }
 
+/// Paths of the step folders of a row (for tests and tools).
+pub fn step_dir(out_dir: &Path, row: &str, step: &str) -> PathBuf {
+    Store::new(out_dir).dir(row, step)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -866,9 +874,4 @@ mod tests {
         let p = at(&axis, 2.0, 1.0);
         assert!((p[0] - 99.0).abs() < 1e-9 && (p[1] - 202.0).abs() < 1e-9);
     }
-}
-
-/// Paths of the step folders of a row (for tests and tools).
-pub fn step_dir(out_dir: &Path, row: &str, step: &str) -> PathBuf {
-    Store::new(out_dir).dir(row, step)
 }
