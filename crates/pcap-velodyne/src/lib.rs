@@ -50,13 +50,15 @@ pub mod encode;
 pub mod error;
 pub mod packet;
 pub mod position;
+pub mod replay;
 pub mod scan;
 pub mod stream;
 pub mod types;
+pub mod udp;
 
 pub use calib::Calibration;
 pub use columns::{PointColumns, PointSink, ScanBuffer};
-pub use container::{ContainerKind, PacketSource, SkipCounts};
+pub use container::{ContainerKind, PacketFeed, PacketSource, SkipCounts};
 pub use decode::{
     CloudBuilder, DecodeConfig, DecodeSummary, Decoded, decode_columns, decode_file, decode_reader,
     iso_utc, to_unix_utc,

@@ -52,6 +52,8 @@ pub enum ContainerKind {
     Pcapng,
     /// MCAP (ROS 2).
     Mcap,
+    /// Packets received live over UDP ([`PacketFeed`], e.g. [`crate::udp::UdpSource`]).
+    Udp,
 }
 
 /// Frames and packets skipped, by reason.
@@ -117,10 +119,23 @@ pub enum Captured<'a> {
     },
 }
 
+/// Packets that arrive from somewhere other than a file (a UDP socket): the hook that lets
+/// [`PacketSource::from_feed`] put them through the same [`crate::Scans`] as a capture's.
+///
+/// A feed has already told data from position packets (by socket / port); it hands on payloads of
+/// any size, so that wrong sizes are counted by the decoder (`skipped.wrong_size`).
+pub trait PacketFeed {
+    /// The next packet, blocking until one arrives; `None` when the feed has ended.
+    fn next_packet(&mut self) -> Result<Option<Captured<'_>>>;
+    /// Payload bytes received so far (for progress).
+    fn bytes(&self) -> u64;
+}
+
 enum Inner<R> {
     Pcap(pcap::PcapReader<R>),
     Pcapng(pcapng::PcapngReader<R>),
     Mcap(Box<mcap::McapSource<R>>),
+    Feed(Box<dyn PacketFeed>),
 }
 
 /// Yields the Velodyne packets of a capture, counting what it skips.
@@ -206,6 +221,22 @@ impl<R: Read> PacketSource<R> {
     }
 }
 
+impl PacketSource<std::io::Empty> {
+    /// A source over a live [`PacketFeed`]; `name` names it in errors and the summary.
+    pub fn from_feed(feed: Box<dyn PacketFeed>, name: &Path) -> Self {
+        PacketSource {
+            inner: Inner::Feed(feed),
+            path: name.to_path_buf(),
+            data_port: 0,
+            position_port: 0,
+            skips: SkipCounts::default(),
+            records: 0,
+            truncated_at: None,
+            data_sized_on_other_ports: 0,
+        }
+    }
+}
+
 impl<R: Read> PacketSource<R> {
     /// The container kind.
     pub fn kind(&self) -> ContainerKind {
@@ -213,6 +244,7 @@ impl<R: Read> PacketSource<R> {
             Inner::Pcap(_) => ContainerKind::Pcap,
             Inner::Pcapng(_) => ContainerKind::Pcapng,
             Inner::Mcap(_) => ContainerKind::Mcap,
+            Inner::Feed(_) => ContainerKind::Udp,
         }
     }
 
@@ -222,6 +254,7 @@ impl<R: Read> PacketSource<R> {
             Inner::Pcap(p) => p.offset(),
             Inner::Pcapng(p) => p.offset(),
             Inner::Mcap(m) => m.offset(),
+            Inner::Feed(f) => f.bytes(),
         }
     }
 
@@ -237,7 +270,7 @@ impl<R: Read> PacketSource<R> {
         match &self.inner {
             Inner::Pcap(p) => p.last_data(),
             Inner::Pcapng(p) => p.last_data(),
-            Inner::Mcap(_) => &[],
+            Inner::Mcap(_) | Inner::Feed(_) => &[],
         }
     }
 
@@ -250,6 +283,16 @@ impl<R: Read> PacketSource<R> {
     pub fn next_packet(&mut self) -> Result<Option<Captured<'_>>> {
         // Classify first, then borrow the record again to return it (keeps the borrow checker happy
         // across loop iterations).
+        if matches!(self.inner, Inner::Feed(_)) {
+            let Inner::Feed(f) = &mut self.inner else {
+                unreachable!()
+            };
+            let p = f.next_packet()?;
+            if p.is_some() {
+                self.records += 1;
+            }
+            return Ok(p);
+        }
         if matches!(self.inner, Inner::Mcap(_)) {
             let Inner::Mcap(m) = &mut self.inner else {
                 unreachable!()
@@ -268,7 +311,7 @@ impl<R: Read> PacketSource<R> {
         loop {
             let (data_port, position_port) = (self.data_port, self.position_port);
             let rec = match &mut self.inner {
-                Inner::Mcap(_) => unreachable!("handled above"),
+                Inner::Mcap(_) | Inner::Feed(_) => unreachable!("handled above"),
                 Inner::Pcap(p) => p.next_record()?,
                 Inner::Pcapng(p) => p.next_record()?,
             };
