@@ -21,6 +21,8 @@ const EXAMPLES: &str = "\
 Examples:
   fruitcloud demo                                   # simulate a short row and run the whole chain
   fruitcloud decode capture.pcap -o points.csv      # Velodyne packets → timed points
+  fruitcloud replay capture.pcap --to 127.0.0.1:2368 # the packets over UDP, with their timing
+  fruitcloud decode --listen 127.0.0.1:2368 -o live.csv
   fruitcloud georef --lidar capture.pcap --gnss track.txt --preset grap-mtls -o row.las
   fruitcloud detect row.las --gt annotations/ -o detections.json --json
   fruitcloud convert cloud.ply cloud.las            # any cloud format to any other
@@ -30,6 +32,8 @@ Examples:
 enum Command {
     /// Decode Velodyne packets (pcap, pcapng, ROS 2 MCAP) into timed points.
     Decode(cmd::decode::Args),
+    /// Send a capture's packets (and a GNSS track as NMEA) over UDP with the capture's timing.
+    Replay(cmd::replay::Args),
     /// Georeference LiDAR points with an RTK-GNSS track.
     Georef(cmd::georef::Args),
     /// Detect fruit in LiDAR clouds (P4/P5 pipeline).
@@ -64,6 +68,7 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Decode(a) => cmd::decode::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
         Command::Georef(a) => cmd::georef::run(a),
         Command::Detect(a) => cmd::detect::run(a),
         Command::Train(a) => cmd::train::run(a),

@@ -129,7 +129,9 @@ impl Pacer {
         if target > now {
             std::thread::sleep(target - now);
         }
-        Instant::now().saturating_duration_since(target).as_secs_f64()
+        Instant::now()
+            .saturating_duration_since(target)
+            .as_secs_f64()
     }
 
     /// Time since the start.
@@ -235,7 +237,10 @@ fn send(
                 return;
             }
             // The kernel's queue is full (max speed): wait for it rather than drop.
-            Err(e) if e.raw_os_error() == Some(libc::ENOBUFS) || e.kind() == std::io::ErrorKind::WouldBlock => {
+            Err(e)
+                if e.raw_os_error() == Some(libc::ENOBUFS)
+                    || e.kind() == std::io::ErrorKind::WouldBlock =>
+            {
                 std::thread::sleep(Duration::from_micros(50));
             }
             Err(e) => {
@@ -282,7 +287,8 @@ pub fn replay(
         (None, Some(e)) => e,
         (None, None) => 0.0,
     };
-    let sock = sender_for(targets.data).map_err(|e| Error::io(format!("udp://{}", targets.data), e))?;
+    let sock =
+        sender_for(targets.data).map_err(|e| Error::io(format!("udp://{}", targets.data), e))?;
     let mut src = PacketSource::open(path, cfg.data_port, cfg.position_port, &cfg.mcap_topic)?;
     let mut s = ReplaySummary {
         file: path.display().to_string(),
@@ -343,8 +349,7 @@ pub fn replay(
     };
     if s.duration_s > 0.0 {
         s.data_packets_per_s = data.packets as f64 / s.duration_s;
-        s.megabytes_per_s =
-            (data.bytes + position.bytes + gnss.bytes) as f64 / s.duration_s / 1e6;
+        s.megabytes_per_s = (data.bytes + position.bytes + gnss.bytes) as f64 / s.duration_s / 1e6;
     }
     (s.data, s.position, s.gnss) = (data, position, gnss);
     Ok(s)

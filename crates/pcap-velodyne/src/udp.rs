@@ -227,9 +227,11 @@ impl SequenceCounter {
             self.latest = Some(ts);
         } else if d < 0 {
             self.counts.reordered += 1;
-            if let Some(g) = self.gaps.iter_mut().find(|g| {
-                g.2 > 0 && wrapped_diff(ts, g.0) > 0 && wrapped_diff(g.1, ts) > 0
-            }) {
+            if let Some(g) = self
+                .gaps
+                .iter_mut()
+                .find(|g| g.2 > 0 && wrapped_diff(ts, g.0) > 0 && wrapped_diff(g.1, ts) > 0)
+            {
                 g.2 -= 1;
                 self.counts.lost -= 1;
             }
@@ -423,7 +425,9 @@ impl UdpSource {
     ) -> Result<(UdpSource, ListenHandle)> {
         cfg.validate()?;
         let (dsock, dgrant) = bind(data, cfg.recv_buffer_bytes)?;
-        let data_addr = dsock.local_addr().map_err(|e| Error::io(addr_name(&data), e))?;
+        let data_addr = dsock
+            .local_addr()
+            .map_err(|e| Error::io(addr_name(&data), e))?;
         let psock = match position {
             Some(p) => {
                 let (s, g) = bind(p, cfg.recv_buffer_bytes)?;
@@ -438,7 +442,11 @@ impl UdpSource {
         let mut threads = Vec::new();
         let mut socks = vec![(dsock, false, data_addr)];
         if let Some((s, _, a)) = &psock {
-            socks.push((s.try_clone().map_err(|e| Error::io(addr_name(a), e))?, true, *a));
+            socks.push((
+                s.try_clone().map_err(|e| Error::io(addr_name(a), e))?,
+                true,
+                *a,
+            ));
         }
         for (s, is_pos, a) in socks {
             let (tx, halt, queue) = (tx.clone(), halt.clone(), queue.clone());
@@ -638,7 +646,10 @@ mod tests {
     fn clean_stream_counts_nothing() {
         let order: Vec<u32> = (0..100).collect();
         let c = count(&order);
-        assert_eq!((c.packets, c.lost, c.duplicated, c.reordered, c.corrupt), (100, 0, 0, 0, 0));
+        assert_eq!(
+            (c.packets, c.lost, c.duplicated, c.reordered, c.corrupt),
+            (100, 0, 0, 0, 0)
+        );
         assert_eq!(c.bytes, 100 * 1206);
         let i = c.packet_interval_us.unwrap();
         assert!((i - 1327.0).abs() <= 1.0, "{i}");
@@ -653,7 +664,11 @@ mod tests {
         let a = order.iter().position(|&k| k == 70).unwrap();
         order.swap(a, a + 1);
         let c = count(&order);
-        assert_eq!((c.lost, c.duplicated, c.reordered, c.corrupt), (1, 1, 1, 0), "{c:?}");
+        assert_eq!(
+            (c.lost, c.duplicated, c.reordered, c.corrupt),
+            (1, 1, 1, 0),
+            "{c:?}"
+        );
         assert_eq!(c.packets, 100);
         // Three lost in a row, and a late packet that arrives after the next one.
         let order: Vec<u32> = (0..50).filter(|k| !(20..23).contains(k)).collect();
@@ -684,7 +699,11 @@ mod tests {
             c.observe(&p);
         }
         let c = c.finish();
-        assert_eq!((c.wrong_size, c.bad_block_flags, c.corrupt), (1, 2, 3), "{c:?}");
+        assert_eq!(
+            (c.wrong_size, c.bad_block_flags, c.corrupt),
+            (1, 2, 3),
+            "{c:?}"
+        );
         // 5 (wrong size) and 12 (no valid block) carry no usable timestamp: two gaps of one.
         assert_eq!(c.lost, 2);
     }
@@ -725,11 +744,15 @@ mod tests {
         for k in 0..50 {
             tx.send_to(&packet(k), handle.data_addr).unwrap();
         }
-        tx.send_to(&[7u8; 512], handle.position_addr.unwrap()).unwrap();
+        tx.send_to(&[7u8; 512], handle.position_addr.unwrap())
+            .unwrap();
         let (mut data, mut pos) = (Vec::new(), 0);
         while let Some(p) = src.next_packet().unwrap() {
             match p {
-                Captured::Data { payload, capture_unix_s } => {
+                Captured::Data {
+                    payload,
+                    capture_unix_s,
+                } => {
                     assert!(capture_unix_s > 1.5e9);
                     data.push(payload.to_vec());
                 }
@@ -743,7 +766,10 @@ mod tests {
         assert_eq!(pos, 1);
         let r = handle.report().expect("ended");
         assert_eq!(r.stopped_by, "idle");
-        assert_eq!((r.data.packets, r.data.lost, r.position.packets), (50, 0, 1));
+        assert_eq!(
+            (r.data.packets, r.data.lost, r.position.packets),
+            (50, 0, 1)
+        );
         assert!(r.recv_buffer_granted_bytes > 0);
     }
 }

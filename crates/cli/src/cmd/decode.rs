@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use pcap_velodyne::{DecodeConfig, Model, PointColumns, ReturnMode, Scans, csv_out};
 use pointcloud::io::{self, Format, WriteOptions};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Flags of `fruitcloud decode`.
@@ -22,13 +22,32 @@ Examples:
   fruitcloud decode capture.pcap -o frames.las --frames 2..5
   fruitcloud decode vlp16.pcap --model vlp16 -o points.ply # product byte says HDL-32E
   fruitcloud decode bag.mcap --topic /velodyne_packets --return dual -o points.npy
+  fruitcloud decode --listen 0.0.0.0:2368 --position-listen 0.0.0.0:8308 -o live.csv --json
+
+--listen receives a live sensor (or `fruitcloud replay`) over UDP until no packet has come for
+--idle-timeout seconds (default 2, counted from the first packet) or Ctrl-C, then writes what the
+offline decode of the same packets writes. The receive time stands in for the capture time,
+which only the summary's clock fields use (capture_minus_sensor_s; the hour when no position
+packet gives it); the points carry the sensor's clock either way. `live` in the JSON summary
+counts packets, bytes, lost / duplicated / reordered / corrupt packets and the socket buffer.
 
 Points are in the sensor frame with VeloView axes (X = r cos ω sin α, Y = r cos ω cos α,
 Z = r sin ω) and the lasers' vertical offsets (--no-vertical-correction reproduces VeloView 3.5).
 time_us is µs past the top of the UTC hour of the first packet.")]
 pub struct Args {
     /// Capture: classic pcap, pcapng or ROS 2 MCAP.
-    input: PathBuf,
+    #[arg(required_unless_present = "listen", conflicts_with = "listen")]
+    input: Option<PathBuf>,
+    /// Receive the data packets live on this UDP address (HOST:PORT) instead of reading a file.
+    #[arg(long, value_name = "HOST:PORT")]
+    listen: Option<String>,
+    /// With --listen: receive the position packets on this UDP address.
+    #[arg(long, value_name = "HOST:PORT", requires = "listen")]
+    position_listen: Option<String>,
+    /// With --listen: stop after this many seconds without a packet (default 2, `[listen]
+    /// idle_timeout_s`).
+    #[arg(long, value_name = "S", requires = "listen")]
+    idle_timeout: Option<f64>,
     /// Output cloud (.csv, .las, .laz, .ply, .npy, .mat, .txt), written atomically.
     #[arg(short, long, value_name = "OUT")]
     output: Option<PathBuf>,
@@ -147,8 +166,8 @@ fn needs_total(f: Format) -> bool {
 }
 
 /// Decodes `input` once without output and returns the points it yields.
-fn count_points(args: &Args, cfg: &DecodeConfig, bar: &indicatif::ProgressBar) -> Result<u64> {
-    let mut scans = Scans::open_columns(&args.input, cfg)?;
+fn count_points(input: &Path, cfg: &DecodeConfig, bar: &indicatif::ProgressBar) -> Result<u64> {
+    let mut scans = Scans::open_columns(input, cfg)?;
     let mut n = 0u64;
     while let Some(scan) = scans.next() {
         n += scan?.points.len() as u64;
@@ -162,20 +181,34 @@ pub fn run(args: Args) -> Result<()> {
     args.common.init()?;
     let cfg = config(&args)?;
     let t0 = Instant::now();
-    let size = std::fs::metadata(&args.input)
-        .with_context(|| format!("reading {}", args.input.display()))?
-        .len();
     let format = match &args.output {
         Some(o) if o.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) => None,
         Some(o) => Some(Format::from_path(o)?),
         None => None,
     };
     let two_pass = format.is_some_and(needs_total);
+    let Some(input) = &args.input else {
+        let live = super::listen::Live {
+            listen: args
+                .listen
+                .as_deref()
+                .expect("clap requires --listen without an input"),
+            position_listen: args.position_listen.as_deref(),
+            idle_timeout_s: args.idle_timeout,
+            output: args.output.as_deref(),
+            format,
+            common: &args.common,
+        };
+        return super::listen::run(live, &cfg, two_pass);
+    };
+    let size = std::fs::metadata(input)
+        .with_context(|| format!("reading {}", input.display()))?
+        .len();
     let bar = progress(if two_pass { 2 * size } else { size }, "decoding");
     // Opening first reports a bad header before any output exists.
-    let mut scans = Scans::open_columns(&args.input, &cfg)?;
+    let mut scans = Scans::open_columns(input, &cfg)?;
     let total = if two_pass {
-        count_points(&args, &cfg, &bar)?
+        count_points(input, &cfg, &bar)?
     } else {
         0
     };
@@ -220,7 +253,7 @@ pub fn run(args: Args) -> Result<()> {
     if two_pass && summary.points != total {
         bail!(
             "{}: the second pass gave {} points, the first {total} (the file changed while being read?)",
-            args.input.display(),
+            input.display(),
             summary.points
         );
     }
@@ -230,7 +263,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     crate::say!(
         "{}: {} points in {} frames from {} data packets ({}, {}), {} position packets, {} records skipped ({:.2} s, {:.1} M points/s){}",
-        args.input.display(),
+        input.display(),
         summary.points,
         summary.frames,
         summary.data_packets,

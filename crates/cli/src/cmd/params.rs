@@ -22,6 +22,11 @@ pub fn run(args: Args) -> Result<()> {
     let mut t = toml::Table::new();
     section(&mut t, "convert", &pointcloud::io::WriteOptions::default())?;
     section(&mut t, "decode", &pcap_velodyne::DecodeConfig::default())?;
+    section(
+        &mut t,
+        "listen",
+        &pcap_velodyne::udp::ListenConfig::default(),
+    )?;
     section(&mut t, "georef", &georef::GeorefConfig::default())?;
     section(&mut t, "report", &report::ReportOptions::default())?;
     section(&mut t, "demo", &report::demo::DemoConfig::default())?;
