@@ -303,8 +303,7 @@ pub fn replay(
     let pacer = Pacer::new(t0, speed);
     let mut first_sent: Option<Duration> = None;
     let mut n = 0u64;
-    loop {
-        let Some(p) = src.next_packet()? else { break };
+    while let Some(p) = src.next_packet()? {
         let (t, payload, is_pos) = match p {
             Captured::Data {
                 capture_unix_s,
@@ -330,7 +329,7 @@ pub fn replay(
             send(&sock, Some(targets.data), payload, &mut data, &mut s);
         }
         n += 1;
-        if n % 256 == 0 {
+        if n.is_multiple_of(256) {
             progress(src.offset());
         }
     }

@@ -27,6 +27,7 @@
 //! the latest one; a late packet that fills a counted gap takes itself off `lost`) and `corrupt`
 //! (wrong size, or a block flag that names no laser bank). Every packet is still handed on, as
 //! an offline decode of the same packets would see it.
+//! Packets lost after the last one received leave no gap, so they are not counted.
 
 use crate::container::{Captured, PacketFeed};
 use crate::error::{Error, Result};

@@ -148,7 +148,7 @@ mod tests {
     #[test]
     fn written_sentences_read_back() {
         let fix = Fix {
-            unix_s: 1_533_110_590.2504, // 2018-08-01T08:03:10.250Z (rounded to the ms)
+            unix_s: 1_533_110_590.250_4, // 2018-08-01T08:03:10.250Z (rounded to the ms)
             lat_deg: 41.666_888_123,
             lon_deg: -0.457_513_9,
             height_m: 233.125,
