@@ -142,11 +142,7 @@ pub fn write_geojson(path: &Path, zone: UtmZone, layer: &Layer) -> Result<(), Gi
         source,
     };
     let text = render(zone, layer);
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    let mut tmp = pointcloud::atomic::temp_beside(path).map_err(io)?;
     tmp.write_all(text.as_bytes()).map_err(io)?;
     tmp.as_file().sync_all().map_err(io)?;
     tmp.persist(path).map_err(|e| io(e.error))?;

@@ -122,23 +122,11 @@ pub fn write_geopackage(path: &Path, zone: UtmZone, layers: &[Layer]) -> Result<
         path: path.to_path_buf(),
         source,
     };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = tempfile::Builder::new()
-        .prefix(&format!(".{name}."))
-        .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(io)?
-        .into_temp_path();
-    let mut conn = Connection::open(&tmp).map_err(sql)?;
+    let tmp = pointcloud::atomic::temp_beside(path).map_err(io)?;
+    let mut conn = Connection::open(tmp.path()).map_err(sql)?;
     fill(&mut conn, zone, layers).map_err(sql)?;
     conn.close().map_err(|(_, e)| sql(e))?;
+    tmp.as_file().sync_all().map_err(io)?;
     tmp.persist(path).map_err(|e| io(e.error))?;
     Ok(())
 }
@@ -385,8 +373,14 @@ mod tests {
             u32::from_be_bytes(ba[60..64].try_into().unwrap()),
             USER_VERSION
         );
-        // Nothing but the two files is left in the folder.
+        // Nothing but the two files is left in the folder, readable as a plain create makes them.
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let mode = std::fs::metadata(&a).unwrap().permissions().mode() & 0o777;
+            assert_eq!(mode, 0o644, "not the temp file's 0600");
+        }
         let c = Connection::open(&a).unwrap();
         let n: i64 = c
             .query_row("SELECT count(*) FROM fruit", [], |r| r.get(0))

@@ -19,31 +19,7 @@ impl AtomicFile {
     /// Starts writing `dest` (its directory must exist).
     pub fn create(dest: impl AsRef<Path>) -> Result<Self> {
         let dest = dest.as_ref().to_path_buf();
-        let dir = match dest.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        let name = dest
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let tmp = tempfile::Builder::new()
-            .prefix(&format!(".{name}."))
-            .suffix(".tmp")
-            .tempfile_in(&dir)
-            .map_err(|e| Error::io(&dest, e))?;
-        // Temp files are created 0600; give the output the permissions a plain create would
-        // (the old file's, else 0644), so renaming does not make outputs private.
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let mode = std::fs::metadata(&dest)
-                .map(|m| m.permissions().mode() & 0o7777)
-                .unwrap_or(0o644);
-            let _ = tmp
-                .as_file()
-                .set_permissions(std::fs::Permissions::from_mode(mode));
-        }
+        let tmp = temp_beside(&dest).map_err(|e| Error::io(&dest, e))?;
         let file = tmp.as_file().try_clone().map_err(|e| Error::io(&dest, e))?;
         Ok(AtomicFile {
             dest,
@@ -85,6 +61,36 @@ impl Write for AtomicFile {
     fn flush(&mut self) -> std::io::Result<()> {
         self.writer().flush()
     }
+}
+
+/// A temporary file in `dest`'s directory, named `.<name>.XXXX.tmp`, with the permissions a plain
+/// create of `dest` would give (the old file's, else 0644: temp files are created 0600, and
+/// renaming one over the destination must not make the output private). For writers that need
+/// a path of their own (e.g. SQLite): fill it, sync it, then `persist(dest)`.
+pub fn temp_beside(dest: &Path) -> std::io::Result<tempfile::NamedTempFile> {
+    let dir = match dest.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = dest
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = tempfile::Builder::new()
+        .prefix(&format!(".{name}."))
+        .suffix(".tmp")
+        .tempfile_in(&dir)?;
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(dest)
+            .map(|m| m.permissions().mode() & 0o7777)
+            .unwrap_or(0o644);
+        let _ = tmp
+            .as_file()
+            .set_permissions(std::fs::Permissions::from_mode(mode));
+    }
+    Ok(tmp)
 }
 
 /// Writes `bytes` to `dest` atomically.

@@ -12,9 +12,9 @@ use georef::{
     BlockSource, GeorefConfig, Georeferencer, GnssFormat, Interpolation, Orientation, Pass,
     StreamOptions, TreeSplit, georeference_to_file, load_track,
 };
-use pcap_velodyne::Scans;
+use orchard::capture::CaptureSource;
+use pointcloud::TimeReference;
 use pointcloud::io::WriteOptions;
-use pointcloud::{PointCloud, TimeReference};
 use std::path::{Path, PathBuf};
 
 /// Flags of `fruitcloud georef`.
@@ -83,76 +83,6 @@ fn is_capture(p: &Path) -> bool {
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
     matches!(ext.as_str(), "pcap" | "pcapng" | "mcap")
-}
-
-fn source_err(e: impl std::error::Error + Send + Sync + 'static) -> georef::Error {
-    georef::Error::Source(Box::new(e))
-}
-
-/// A capture decoded by pcap-velodyne's streaming `Scans`, rotations gathered into blocks of at
-/// least `block_points` points, dated with the UTC hour its first read (the scan) found.
-struct CaptureSource {
-    path: PathBuf,
-    cfg: pcap_velodyne::DecodeConfig,
-    block_points: usize,
-    summary: Option<pcap_velodyne::DecodeSummary>,
-}
-
-impl BlockSource for CaptureSource {
-    fn scan(&mut self) -> georef::Result<SourceScan> {
-        let mut scans = Scans::open(&self.path, &self.cfg).map_err(source_err)?;
-        for s in &mut scans {
-            s.map_err(source_err)?;
-        }
-        let s = scans.summary();
-        // The span of the dated points, as to_unix_utc dates them (t + hour).
-        let mut probe = PointCloud::new(pointcloud::Frame::Sensor);
-        probe.time = Some(s.time_range_past_hour_s.map(Vec::from).unwrap_or_default());
-        probe.time_reference = TimeReference::PastHour;
-        pcap_velodyne::to_unix_utc(&mut probe, &s).map_err(source_err)?;
-        let span = georef::time_span(&probe)?;
-        let points = s.points;
-        self.summary = Some(s);
-        Ok(SourceScan { span, points })
-    }
-
-    fn blocks(&mut self) -> georef::Result<Blocks<'_>> {
-        let Some(summary) = self.summary.clone() else {
-            return Err(georef::Error::Input(format!(
-                "{}: scan the capture before reading its blocks",
-                self.path.display()
-            )));
-        };
-        let mut scans = Scans::open(&self.path, &self.cfg).map_err(source_err)?;
-        let n = self.block_points;
-        let mut done = false;
-        Ok(Box::new(std::iter::from_fn(move || {
-            let mut b = pcap_velodyne::CloudBuilder::default();
-            let mut len = 0;
-            while !done && len < n {
-                match scans.next() {
-                    None => done = true,
-                    Some(Err(e)) => {
-                        done = true;
-                        return Some(Err(source_err(e)));
-                    }
-                    Some(Ok(scan)) => {
-                        len += scan.points.len();
-                        b.push(&scan.points);
-                    }
-                }
-            }
-            if len == 0 {
-                return None;
-            }
-            let mut c = b.finish();
-            Some(
-                pcap_velodyne::to_unix_utc(&mut c, &summary)
-                    .map(|()| c)
-                    .map_err(source_err),
-            )
-        })))
-    }
 }
 
 /// One --lidar input.
