@@ -16,8 +16,8 @@
 //! Every column round-trips exactly.
 
 use super::columns::{
-    Col, Enc, RowBuilder, cloud_columns, encode_records, extra_indices, format_rows, map_names,
-    value,
+    Col, Enc as Ty, RowBuilder, cloud_columns, encode_records, extra_indices, format_rows,
+    map_names, value,
 };
 use super::{CloudReader, CloudWriter, Meta, file_len, open_file};
 use crate::atomic::AtomicFile;
@@ -34,19 +34,7 @@ const BLOCK_RECORDS: usize = 1 << 14;
 /// Bytes of binary records encoded per write.
 const WRITE_BLOCK_BYTES: usize = 8 << 20;
 
-/// A PLY scalar type.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Ty {
-    I8,
-    U8,
-    I16,
-    U16,
-    I32,
-    U32,
-    F32,
-    F64,
-}
-
+// A PLY scalar type is one of the binary encoder's record field types (`columns::Enc`).
 impl Ty {
     fn parse(s: &str) -> Option<Ty> {
         Some(match s {
@@ -60,27 +48,6 @@ impl Ty {
             "double" | "float64" => Ty::F64,
             _ => return None,
         })
-    }
-    fn size(self) -> usize {
-        match self {
-            Ty::I8 | Ty::U8 => 1,
-            Ty::I16 | Ty::U16 => 2,
-            Ty::I32 | Ty::U32 | Ty::F32 => 4,
-            Ty::F64 => 8,
-        }
-    }
-    /// The record field type of this scalar.
-    fn enc(self) -> Enc {
-        match self {
-            Ty::I8 => Enc::I8,
-            Ty::U8 => Enc::U8,
-            Ty::I16 => Enc::I16,
-            Ty::U16 => Enc::U16,
-            Ty::I32 => Enc::I32,
-            Ty::U32 => Enc::U32,
-            Ty::F32 => Enc::F32,
-            Ty::F64 => Enc::F64,
-        }
     }
     fn name(self) -> &'static str {
         match self {
@@ -837,15 +804,14 @@ impl CloudWriter for PlyWriter {
         }
         if !self.ascii {
             // Binary: whole blocks of records encoded column by column, one write per block.
-            let encs: Vec<Enc> = self.types.iter().map(|t| t.enc()).collect();
-            let rec: usize = encs.iter().map(|e| e.size()).sum();
+            let rec: usize = self.types.iter().map(|e| e.size()).sum();
             let block = (WRITE_BLOCK_BYTES / rec.max(1)).max(1);
             let mut start = 0;
             while start < chunk.len() {
                 let n = block.min(chunk.len() - start);
                 self.buf.clear();
                 self.buf.resize(n * rec, 0);
-                encode_records(chunk, &self.cols, &encs, start, n, &mut self.buf);
+                encode_records(chunk, &self.cols, &self.types, start, n, &mut self.buf);
                 self.flush_buf()?;
                 start += n;
             }
