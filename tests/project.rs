@@ -667,11 +667,15 @@ fn simulated_photo_set_camera_formats_metrics_and_train_sfm() {
 
     // train --sfm on another orchard (seed 2), then project with the fitted models.
     let train = simulate_photo_set(d.path(), "2");
-    let fit = |features: &str, out: &str| {
+    let fit = |features: &str, preset: Option<&str>, out: &str| {
+        let mut cmd = bin();
+        cmd.current_dir(&train)
+            .args(["train", "--sfm", "--features", features]);
+        if let Some(p) = preset {
+            cmd.args(["--sfm-preset", p]);
+        }
         ok_json(
-            &bin()
-                .current_dir(&train)
-                .args(["train", "--sfm", "--features", features])
+            &cmd
                 .args([
                     "--cloud",
                     "sfm/cloud.ply",
@@ -684,7 +688,7 @@ fn simulated_photo_set_camera_formats_metrics_and_train_sfm() {
                 .unwrap(),
         )
     };
-    let r4 = fit("paper", "fp4.json");
+    let r4 = fit("paper", Some("paper"), "fp4.json");
     assert_eq!(
         r4["features"],
         serde_json::json!(["P", "V", "V_per_P", "psi"])
@@ -702,9 +706,22 @@ fn simulated_photo_set_camera_formats_metrics_and_train_sfm() {
             .unwrap()
             .contains("cloud.ply")
     );
-    let r6 = fit("reference", "fp6.json");
+    let r6 = fit("reference", Some("paper"), "fp6.json");
     assert_eq!(r6["features"].as_array().unwrap().len(), 6);
-    for (model, preset) in [("fp4.json", "paper"), ("fp6.json", "paper")] {
+    // Without --sfm-preset the training detections come from the default preset, as the ones
+    // `fruitcloud project` finds without --preset.
+    let rt = fit("reference", None, "fpt.json");
+    let mt = read(d.path().join("fpt.json"));
+    assert_eq!(
+        mt["provenance"]["notes"]["projection_variant"],
+        project::multiview::DEFAULT_PRESET
+    );
+    assert_eq!(mt["provenance"]["n_samples"], rt["report"]["samples"]);
+    for (model, preset) in [
+        ("fp4.json", "paper"),
+        ("fp6.json", "paper"),
+        ("fpt.json", project::multiview::DEFAULT_PRESET),
+    ] {
         let p = d.path().join(model);
         let none = project_sim(
             &test,

@@ -729,14 +729,18 @@ fn memory_masks(masks: &Bound<'_, PyDict>) -> PyResult<project::mask::MemoryMask
     Ok(project::mask::MemoryMasks { masks: out })
 }
 
-/// project_masks(cameras_path, cloud, masks_path=None, masks=None, config_json=None, fp_model="default")
+/// project_masks(cameras_path, cloud, masks_path=None, masks=None, config_json=None, fp_model="default", preset=None)
 ///   -> (detections_json, summary_json, point_score float32, point_detections uint32)
 ///
 /// The P7 multi-view projection of 2D instance masks onto a cloud (METHODS §4). `masks_path` is a
 /// directory of label PNGs (+ sidecar scores), a COCO or a VIA file; `masks` an in-memory dict.
-/// `fp_model`: "default" (the published 6-feature SVM), "none", or a LinearModel JSON path.
+/// `preset`: `transfer` (the default, `project::multiview::DEFAULT_PRESET`), `paper` or
+/// `reference`, with `config_json` laid over it. `fp_model`: "default" (the preset's own: the
+/// view-share filter with transfer, the published 6-feature SVM with paper and reference),
+/// "view-share", "published", "none", or a LinearModel JSON path — as `fruitcloud project
+/// --fp-model`.
 #[pyfunction]
-#[pyo3(signature = (cameras_path, cloud, masks_path=None, masks=None, config_json=None, fp_model="default"))]
+#[pyo3(signature = (cameras_path, cloud, masks_path=None, masks=None, config_json=None, fp_model="default", preset=None))]
 #[allow(clippy::type_complexity)]
 fn project_masks<'py>(
     py: Python<'py>,
@@ -746,6 +750,7 @@ fn project_masks<'py>(
     masks: Option<&Bound<'py, PyDict>>,
     config_json: Option<&str>,
     fp_model: &str,
+    preset: Option<&str>,
 ) -> PyResult<(
     String,
     String,
@@ -768,20 +773,18 @@ fn project_masks<'py>(
             ));
         }
     };
-    let cfg: project::multiview::ProjectConfig = config_from_json("project", config_json)?;
-    let model = match fp_model {
-        "default" => Some(project::multiview::default_fp_model()),
-        "none" => None,
-        path => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| cloud_err(pointcloud::Error::io(path, e)))?;
-            Some(
-                serde_json::from_str::<cluster::svm::LinearModel>(&text).map_err(|e| {
-                    FormatError::new_err(format!("{path}: expected a linear SVM model JSON: {e}"))
-                })?,
-            )
-        }
+    use project::multiview::{DEFAULT_PRESET, FpChoice, ProjectConfig};
+    let preset = preset.unwrap_or(DEFAULT_PRESET);
+    let base = ProjectConfig::preset(preset).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let mut cfg: ProjectConfig = match config_json {
+        None => base,
+        Some(j) => serde_json::from_str(j)
+            .and_then(|v| pointcloud::config::overlay_on(&base, v))
+            .map_err(|e| PyValueError::new_err(format!("invalid project config: {e}")))?,
     };
+    let model = FpChoice::parse(fp_model)
+        .resolve(preset, &mut cfg)
+        .map_err(project_err)?;
     let result = py.allow_threads(|| -> PyResult<project::multiview::ProjectResult> {
         let size = |stem: &str| source.size(project::camera::image_stem(stem));
         let set = project::camera::read(&cameras_path, None, &size).map_err(project_err)?;

@@ -28,11 +28,12 @@ def scene(tmp_path_factory):
     return {"dir": d, "cameras": cams, "gt": gt, "cloud": cloud, "images": photoscene.images()}
 
 
-def run_cli(bin_, scene, masks_dir, out, fp_model):
-    # sfm.detect runs the paper variant; the CLI's default is the transfer preset (issue 18).
-    args = [bin_, "project", "--preset", "paper", "--cameras", str(scene["cameras"]),
+def run_cli(bin_, scene, masks_dir, out, fp_model, preset):
+    args = [bin_, "project", "--cameras", str(scene["cameras"]),
             "--masks", str(masks_dir), "--cloud", str(scene["dir"] / "cloud.ply"),
             "--gt", str(scene["gt"]), "-o", str(out), "--json"]
+    if preset is not None:
+        args += ["--preset", preset]
     if fp_model is not None:
         args += ["--fp-model", fp_model]
     p = subprocess.run(args, capture_output=True, text=True, timeout=120)
@@ -40,12 +41,15 @@ def run_cli(bin_, scene, masks_dir, out, fp_model):
     return json.loads(p.stdout), json.loads(out.read_text())["detections"]
 
 
+# Python and the command line share their defaults (the transfer preset and its view-share
+# filter, defined once in project::multiview) and every named variant.
+@pytest.mark.parametrize("preset", [None, "paper"])
 @pytest.mark.parametrize("fp_model", ["none", None])
-def test_sfm_detect_equals_cli_project(scene, fruitcloud_bin, tmp_path, fp_model):
+def test_sfm_detect_equals_cli_project(scene, fruitcloud_bin, tmp_path, fp_model, preset):
     seg = segment.ColorThresholdSegmenter(min_area=20)
     py_fp = "default" if fp_model is None else fp_model
     a = sfm.detect(scene["images"], scene["cameras"], scene["cloud"], seg, tiles=TILING,
-                   fp_model=py_fp, gt=scene["gt"], progress=False)
+                   fp_model=py_fp, gt=scene["gt"], progress=False, preset=preset)
     masks_dir = tmp_path / "masks"
     paths = sfm.write_masks(a["masks"], masks_dir)
     assert len(paths) == len(scene["images"])
@@ -54,7 +58,7 @@ def test_sfm_detect_equals_cli_project(scene, fruitcloud_bin, tmp_path, fp_model
     for stem, (labels, scores) in a["masks"].items():
         assert np.array_equal(back[stem][0], labels) and back[stem][1] == scores
 
-    summary, cli_dets = run_cli(fruitcloud_bin, scene, masks_dir, tmp_path / "dets.json", fp_model)
+    summary, cli_dets = run_cli(fruitcloud_bin, scene, masks_dir, tmp_path / "dets.json", fp_model, preset)
     assert a["detections"] == cli_dets
     metrics = a["summary"].pop("metrics")
     assert metrics == summary["metrics"]
@@ -64,7 +68,9 @@ def test_sfm_detect_equals_cli_project(scene, fruitcloud_bin, tmp_path, fp_model
     # the false-positive model drops it.
     assert metrics["fruits"] == len(photoscene.FRUITS)
     assert metrics["tp"] >= len(photoscene.FRUITS) - 3, metrics
-    assert metrics["md"] >= 1, metrics
+    if preset == "paper":
+        # IoU association leaves a fruit seen in several photos as several detections.
+        assert metrics["md"] >= 1, metrics
     if fp_model == "none":
         assert metrics["fp"] >= 1, metrics
     # The stitched masks merged the fruits cut by tile borders: one instance per visible fruit

@@ -17,7 +17,7 @@ fn main() {
     }
     let cloud = pointcloud::io::read(&dir.join("cloud.npy"), None).unwrap();
     let fp = default_fp_model();
-    let mut cfg = ProjectConfig::default();
+    let mut cfg = ProjectConfig::paper();
     if std::env::var_os("BENCH_VIS_ALL").is_some() {
         cfg.visibility = project::multiview::Visibility::All;
     }

@@ -66,7 +66,7 @@
 //! A sphere is fitted per detection (`cluster::sphere::fit_sphere`) for fruit size.
 
 use crate::camera::{Camera, model::MIN_DEPTH};
-use crate::error::{Error, Result};
+use crate::error::{Error, Location, Result};
 use crate::mask::MaskSource;
 use crate::small_dbscan::small_dbscan;
 use cluster::dbscan::DbscanConfig;
@@ -168,7 +168,17 @@ pub struct ProjectConfig {
 }
 
 impl Default for ProjectConfig {
+    /// The default preset's settings ([`DEFAULT_PRESET`], [`ProjectConfig::transfer`]): what
+    /// `fruitcloud project` and the Python `project` run when no preset is named, and what a
+    /// `[project]` config section is laid over.
     fn default() -> Self {
+        ProjectConfig::transfer()
+    }
+}
+
+impl ProjectConfig {
+    /// The P7 paper's settings.
+    pub fn paper() -> Self {
         ProjectConfig {
             score_min: 0.5,
             association: Association::Iou,
@@ -191,13 +201,6 @@ impl Default for ProjectConfig {
             min_view_share: 0.0,
         }
     }
-}
-
-impl ProjectConfig {
-    /// The P7 paper's settings (the default).
-    pub fn paper() -> Self {
-        ProjectConfig::default()
-    }
 
     /// The reference code's settings: score ≥ 0.95, intersection over either, noise kept with a
     /// single DBSCAN group.
@@ -206,7 +209,7 @@ impl ProjectConfig {
             score_min: 0.95,
             association: Association::Either,
             keep_noise_single_group: true,
-            ..ProjectConfig::default()
+            ..ProjectConfig::paper()
         }
     }
 
@@ -223,7 +226,7 @@ impl ProjectConfig {
             unify_max_distance_m: 0.05,
             join_radius_m: 0.06,
             min_view_share: 0.1,
-            ..ProjectConfig::default()
+            ..ProjectConfig::paper()
         }
     }
 
@@ -288,6 +291,106 @@ impl ProjectConfig {
             "transfer"
         } else {
             "custom"
+        }
+    }
+}
+
+/// The preset `fruitcloud project`, `fruitcloud train --sfm` and the Python `project` run when
+/// none is named: [`ProjectConfig::transfer`] (issue 18; `benches/project/transfer-results.md`).
+pub const DEFAULT_PRESET: &str = "transfer";
+
+/// The named presets, in the order the help text lists them.
+pub const PRESETS: [&str; 3] = ["paper", "reference", "transfer"];
+
+impl ProjectConfig {
+    /// The settings of a named preset: `paper`, `reference` or `transfer`.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(ProjectConfig::paper()),
+            "reference" => Ok(ProjectConfig::reference()),
+            "transfer" => Ok(ProjectConfig::transfer()),
+            o => Err(Error::Invalid(format!(
+                "preset {o:?}: expected one of {}",
+                PRESETS.join(", ")
+            ))),
+        }
+    }
+}
+
+/// The false-positive stage a run uses, as `--fp-model` / the Python `fp_model` name it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum FpChoice {
+    /// The preset's own: the view-share filter with `transfer`, the published SVM with `paper`
+    /// and `reference` (what a run without `--fp-model` does).
+    PresetDefault,
+    /// The view-share filter alone (`view-share`; the configuration's `min_view_share`).
+    ViewShare,
+    /// The published 6-feature SVM (`published`), [`default_fp_model`].
+    Published,
+    /// No false-positive stage (`none`).
+    None,
+    /// A [`LinearModel`] JSON file, e.g. one written by `fruitcloud train --sfm`.
+    Model(std::path::PathBuf),
+}
+
+impl FpChoice {
+    /// Parses `view-share`, `published`, `none` or a model path (`default`: the preset's own).
+    pub fn parse(s: &str) -> Self {
+        match s {
+            "default" => FpChoice::PresetDefault,
+            "view-share" => FpChoice::ViewShare,
+            "published" => FpChoice::Published,
+            "none" => FpChoice::None,
+            p => FpChoice::Model(p.into()),
+        }
+    }
+
+    /// What ran, for summaries: the preset's default named as such, or the name given.
+    pub fn describe(&self, preset: &str, cfg: &ProjectConfig) -> String {
+        match self {
+            FpChoice::PresetDefault | FpChoice::ViewShare if preset == "transfer" => format!(
+                "default of the transfer preset: view share ≥ {} (no SVM)",
+                cfg.min_view_share
+            ),
+            FpChoice::PresetDefault => {
+                "default of the paper and reference presets: the published 6-feature SVM".into()
+            }
+            FpChoice::ViewShare => "view-share".into(),
+            FpChoice::Published => "published".into(),
+            FpChoice::None => "none".into(),
+            FpChoice::Model(p) => p.display().to_string(),
+        }
+    }
+
+    /// Resolves the choice for `cfg` (the settings of `preset`, overrides included): the SVM to
+    /// run, if any. A named SVM, model or `none` also turns the view-share filter off, so that
+    /// what was named is what runs; the preset's default and `view-share` leave `cfg` as it is.
+    pub fn resolve(&self, preset: &str, cfg: &mut ProjectConfig) -> Result<Option<LinearModel>> {
+        let own_filter = preset == "transfer";
+        match self {
+            FpChoice::PresetDefault if own_filter => Ok(None),
+            FpChoice::ViewShare => Ok(None),
+            FpChoice::PresetDefault => Ok(Some(default_fp_model())),
+            FpChoice::Published => {
+                cfg.min_view_share = 0.0;
+                Ok(Some(default_fp_model()))
+            }
+            FpChoice::None => {
+                cfg.min_view_share = 0.0;
+                Ok(None)
+            }
+            FpChoice::Model(p) => {
+                cfg.min_view_share = 0.0;
+                let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
+                serde_json::from_str(&text).map(Some).map_err(|e| {
+                    Error::format(
+                        p,
+                        Location::Line(e.line() as u64),
+                        "a LinearModel JSON (fruitcloud train --sfm writes one)",
+                        e.to_string(),
+                    )
+                })
+            }
         }
     }
 }
@@ -1172,3 +1275,66 @@ pub fn run_warnings(
 
 /// A median of fewer photos seeing each candidate than this triggers the "few photos" warning.
 const MIN_MEDIAN_PHOTOS: f64 = 5.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_by_name_and_the_default() {
+        for name in PRESETS {
+            assert_eq!(ProjectConfig::preset(name).unwrap().variant(), name);
+        }
+        assert_eq!(ProjectConfig::default(), ProjectConfig::preset(DEFAULT_PRESET).unwrap());
+        assert_eq!(ProjectConfig::paper().min_view_share, 0.0);
+        let e = ProjectConfig::preset("p7").unwrap_err().to_string();
+        assert!(e.contains("\"p7\"") && e.contains("paper, reference, transfer"), "{e}");
+    }
+
+    #[test]
+    fn fp_choice_follows_the_preset_and_turns_the_view_share_filter_off_when_replaced() {
+        let published = default_fp_model();
+        // The transfer preset's own stage is the view-share filter; the others' the SVM.
+        let mut t = ProjectConfig::transfer();
+        assert_eq!(FpChoice::parse("default").resolve("transfer", &mut t).unwrap(), None);
+        assert_eq!(t.min_view_share, ProjectConfig::transfer().min_view_share);
+        let mut p = ProjectConfig::paper();
+        let m = FpChoice::PresetDefault.resolve("paper", &mut p).unwrap();
+        assert_eq!(m.as_ref(), Some(&published));
+        // A named SVM or `none` is what runs: the filter goes off.
+        for (name, model) in [("published", Some(&published)), ("none", None)] {
+            let mut t = ProjectConfig::transfer();
+            let m = FpChoice::parse(name).resolve("transfer", &mut t).unwrap();
+            assert_eq!(m.as_ref(), model, "{name}");
+            assert_eq!(t.min_view_share, 0.0, "{name}");
+        }
+        let mut t = ProjectConfig::transfer();
+        assert_eq!(FpChoice::parse("view-share").resolve("transfer", &mut t).unwrap(), None);
+        assert_eq!(t.min_view_share, 0.1);
+        assert!(
+            FpChoice::PresetDefault
+                .describe("transfer", &t)
+                .contains("view share ≥ 0.1")
+        );
+    }
+
+    #[test]
+    fn fp_model_file_errors_name_the_file_and_line() {
+        let d = std::env::temp_dir().join(format!("fc-fp-model-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let bad = d.join("bad.json");
+        std::fs::write(&bad, "{\n  \"weights\": [1,\n").unwrap();
+        let mut c = ProjectConfig::paper();
+        let e = FpChoice::parse(bad.to_str().unwrap())
+            .resolve("paper", &mut c)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("bad.json") && e.contains("line") && e.contains("LinearModel"), "{e}");
+        let missing = d.join("absent.json");
+        let e = FpChoice::Model(missing.clone())
+            .resolve("paper", &mut c)
+            .unwrap_err();
+        assert!(matches!(e, Error::Io { .. }) && e.to_string().contains("absent.json"));
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+}

@@ -94,7 +94,7 @@ fn the_wall_behind_a_mask_is_not_taken_with_the_nearest_group_rule() {
     for mask in m.masks.values_mut() {
         dilate(mask, 3);
     }
-    let near = run(&s, &m, &ProjectConfig::default());
+    let near = run(&s, &m, &ProjectConfig::paper());
     for (k, share) in owners(&s, &near) {
         assert!(
             k >= 0 && share > 0.97,
@@ -106,7 +106,7 @@ fn the_wall_behind_a_mask_is_not_taken_with_the_nearest_group_rule() {
         &m,
         &ProjectConfig {
             visibility: Visibility::All,
-            ..ProjectConfig::default()
+            ..ProjectConfig::paper()
         },
     );
     assert!(
@@ -118,7 +118,7 @@ fn the_wall_behind_a_mask_is_not_taken_with_the_nearest_group_rule() {
         &m,
         &ProjectConfig {
             visibility: Visibility::ZBuffer,
-            ..ProjectConfig::default()
+            ..ProjectConfig::paper()
         },
     );
     for (k, share) in owners(&s, &zb) {
@@ -159,7 +159,7 @@ fn result_does_not_depend_on_threads_or_batches() {
     })
     .unwrap();
     let m = masks(&s, &|i, k| (i + k) % 4 != 0); // each photo misses some fruit
-    let cfg = ProjectConfig::default();
+    let cfg = ProjectConfig::paper();
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -271,7 +271,7 @@ fn a_fruit_split_in_two_masks_is_unified_by_a_later_full_view() {
         &m,
         &ProjectConfig {
             association: Association::Either,
-            ..ProjectConfig::default()
+            ..ProjectConfig::paper()
         },
     );
     assert_eq!(either.detections.len(), 2, "{:?}", either.summary);
@@ -279,7 +279,7 @@ fn a_fruit_split_in_two_masks_is_unified_by_a_later_full_view() {
     // IoU: each half has IoU < 0.5 with the whole, so the whole becomes a new detection and
     // takes the halves' points seen by the later photos; what only photo 0 saw stays behind as
     // small fragments (the reference code's `either` rule exists for this).
-    let iou = run(&s, &m, &ProjectConfig::default());
+    let iou = run(&s, &m, &ProjectConfig::paper());
     assert_eq!(iou.summary.unified, 0);
     let big: Vec<_> = iou.detections.iter().filter(|d| d.n_points > 100).collect();
     assert_eq!(big.len(), 2, "{:?}", iou.summary);
@@ -315,7 +315,7 @@ fn false_positive_masks_and_the_filter() {
         }
         mask.scores.insert(999, 0.9);
     }
-    let before = run(&s, &m, &ProjectConfig::default());
+    let before = run(&s, &m, &ProjectConfig::paper());
     assert_eq!(before.detections.len(), s.spheres.len() + 1);
     let gt = s.ground_truth();
     let pos = |i: u32| s.cloud.position(i as usize);
@@ -332,7 +332,7 @@ fn false_positive_masks_and_the_filter() {
         &s.cloud,
         &s.cameras,
         &m,
-        &ProjectConfig::default(),
+        &ProjectConfig::paper(),
         Some(&model),
         &|_| {},
     )
@@ -348,7 +348,7 @@ fn false_positive_masks_and_the_filter() {
         &s.cloud,
         &s.cameras,
         &m,
-        &ProjectConfig::default(),
+        &ProjectConfig::paper(),
         Some(&m6),
         &|_| {},
     )
@@ -371,7 +371,7 @@ fn skips_are_listed_and_nan_points_ignored() {
         .insert(s.cameras[2].stem().to_string(), InstanceMask::new(10, 10));
     m.masks.insert("ORPHAN".into(), InstanceMask::new(10, 10));
     s.cloud.xyz[0] = [f32::NAN, 0.0, 0.0];
-    let r = run(&s, &m, &ProjectConfig::default());
+    let r = run(&s, &m, &ProjectConfig::paper());
     assert_eq!(r.summary.nonfinite_points, 1);
     assert_eq!(r.summary.photos_used, 2);
     let reasons: Vec<(String, String)> = r
@@ -426,7 +426,7 @@ fn large_detections_are_split_and_small_dropped() {
     let cfg = ProjectConfig {
         split_above: (n(0).max(n(1)) + 10) as u32,
         dbscan_eps: 0.2,
-        ..ProjectConfig::default()
+        ..ProjectConfig::paper()
     };
     let r = run(&s, &m, &cfg);
     assert_eq!(r.summary.split, 1, "{:?}", r.summary);
@@ -475,7 +475,7 @@ fn transfer_preset_keeps_touching_fruit_of_a_merged_mask_apart() {
         &m,
         &ProjectConfig {
             association: Association::Either,
-            ..ProjectConfig::default()
+            ..ProjectConfig::paper()
         },
     );
     let pure = |r: &ProjectResult| {

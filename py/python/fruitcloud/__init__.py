@@ -241,6 +241,7 @@ def project(
     config: Optional[Mapping[str, Any]] = None,
     gt: Optional[PathLike] = None,
     eval_config: Optional[Mapping[str, Any]] = None,
+    preset: Optional[str] = None,
 ) -> Dict[str, Any]:
     """Projects 2D instance masks from many photos onto a cloud (P7, METHODS §4).
 
@@ -248,9 +249,11 @@ def project(
     ``masks``: a directory of 8/16-bit label PNGs named after the photos (with optional
     ``STEM.json`` score sidecars), a COCO or VIA file, or a dict ``{stem: (labels uint16 H×W,
     {id: score})}``. ``score_min`` (paper 0.5, reference code 0.95) and ``association``
-    (``"iou"`` paper, ``"either"`` reference code) override the Rust ``ProjectConfig``;
-    ``fp_model`` is ``"default"`` (the published 6-feature SVM), ``None``/``"none"`` or a model
-    JSON path. ``gt`` (a GRAP annotation directory or file) adds ``metrics`` to the summary, as
+    (``"iou"`` paper, ``"either"`` reference code) override the preset's settings, as does
+    ``config``; ``preset`` is ``"transfer"`` (the default, as ``fruitcloud project``), ``"paper"``
+    or ``"reference"``. ``fp_model`` is ``"default"`` (the preset's own: the view-share filter
+    with transfer, the published 6-feature SVM with paper and reference), ``"view-share"``,
+    ``"published"``, ``None``/``"none"`` or a model JSON path (``fruitcloud train --sfm``). ``gt`` (a GRAP annotation directory or file) adds ``metrics`` to the summary, as
     ``fruitcloud project --gt`` does (``eval_config`` overrides the Rust ``EvalConfig``). Returns
     ``{"detections", "summary", "point_score", "point_detections", "cloud"}``.
     """
@@ -262,10 +265,10 @@ def project(
     fp = "none" if fp_model is None else os.fspath(fp_model)
     if isinstance(masks, Mapping):
         dets, summary, score, count = _native.project_masks(
-            os.fspath(cameras), dict(cloud), None, dict(masks), json.dumps(cfg) if cfg else None, fp)
+            os.fspath(cameras), dict(cloud), None, dict(masks), json.dumps(cfg) if cfg else None, fp, preset)
     else:
         dets, summary, score, count = _native.project_masks(
-            os.fspath(cameras), dict(cloud), os.fspath(masks), None, json.dumps(cfg) if cfg else None, fp)
+            os.fspath(cameras), dict(cloud), os.fspath(masks), None, json.dumps(cfg) if cfg else None, fp, preset)
     out = {"detections": json.loads(dets)["detections"], "summary": json.loads(summary),
            "point_score": score, "point_detections": count, "cloud": cloud}
     if gt is not None:

@@ -86,20 +86,22 @@ def detect(images: Mapping[str, Any], cameras: Union[str, os.PathLike], cloud: M
            segmenter: Callable[[np.ndarray], Tuple[np.ndarray, Dict[int, float]]], tiles: Optional[str] = "p7",
            config: Optional[Mapping[str, Any]] = None, fp_model: Optional[str] = "default",
            progress: bool = True, gt: Optional[Union[str, os.PathLike]] = None,
-           client: Any = None, batch_size: int = 8) -> Dict[str, Any]:
+           client: Any = None, batch_size: int = 8, preset: Optional[str] = None) -> Dict[str, Any]:
     """Runs tiling → segmentation → stitching → projection (P7) on a photo set.
 
     ``images`` maps image stems (or names) to H×W×3 uint8 arrays or image paths; ``cameras`` is a
     COLMAP model directory, a Metashape XML or a Bundler .out; ``cloud`` a cloud dict (float64
     ``x, y, z``). ``gt`` (GRAP annotations) adds ``metrics`` to the summary, as ``fruitcloud
-    project --gt`` does. With a Dask ``client`` the segmentation runs per photo batch on the
-    cluster (:func:`segment_photos`); the projection runs here. Returns
+    project --gt`` does; ``preset``, ``config`` and ``fp_model`` as in :func:`fruitcloud.project`
+    (default: the transfer preset with its view-share filter). With a Dask ``client`` the
+    segmentation runs per photo batch on the cluster (:func:`segment_photos`); the projection
+    runs here. Returns
     :func:`fruitcloud.project`'s result plus the photo masks (``write_masks`` saves them in the
     layout ``fruitcloud project --masks`` reads)."""
     from . import project as _project
 
     masks = segment_photos(images, segmenter, tiles=tiles, progress=progress, client=client, batch_size=batch_size)
-    out = _project(cameras, masks, cloud, config=config, fp_model=fp_model, gt=gt)
+    out = _project(cameras, masks, cloud, config=config, fp_model=fp_model, gt=gt, preset=preset)
     out["masks"] = masks
     return out
 

@@ -5,7 +5,9 @@ use crate::common::Common;
 use anyhow::{Context, Result};
 use cluster::eval::{EvalConfig, evaluate_cloud};
 use project::camera::image_stem;
-use project::multiview::{Association, ProjectConfig, Visibility, default_fp_model, project_masks};
+use project::multiview::{
+    Association, DEFAULT_PRESET, FpChoice, ProjectConfig, Visibility, project_masks,
+};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -67,17 +69,13 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     args.common.init()?;
     let t0 = std::time::Instant::now();
-    // Without --preset: the transfer preset (issue 18: the settings that hold across photo sets,
-    // benches/project/transfer-results.md) with the config file's [project] keys laid over it.
-    let mut cfg: ProjectConfig = match args.preset.as_deref() {
-        None => args
-            .common
-            .section_over("project", ProjectConfig::transfer())?,
-        Some("paper") => ProjectConfig::paper(),
-        Some("reference") => ProjectConfig::reference(),
-        Some("transfer") => ProjectConfig::transfer(),
-        Some(o) => anyhow::bail!("--preset {o:?}: expected paper, reference or transfer"),
-    };
+    // Without --preset: the default preset (multiview::DEFAULT_PRESET) with the config file's
+    // [project] keys laid over it; a named preset runs as it is.
+    let preset = args.preset.as_deref().unwrap_or(DEFAULT_PRESET);
+    let mut cfg = ProjectConfig::preset(preset).map_err(|e| anyhow::anyhow!("--preset: {e}"))?;
+    if args.preset.is_none() {
+        cfg = args.common.section_over("project", cfg)?;
+    }
     if let Some(s) = args.score_min {
         cfg.score_min = s;
     }
@@ -94,25 +92,13 @@ pub fn run(args: Args) -> Result<()> {
             o => anyhow::bail!("--visibility {o:?}: expected nearest-group, zbuffer or all"),
         };
     }
-    // The transfer preset brings its own scale-free filter (min_view_share) instead of the SVM;
-    // an explicit --fp-model replaces it (`view-share` keeps it, `published` is the SVM).
-    let transfer = matches!(args.preset.as_deref(), None | Some("transfer"));
-    if args.fp_model.as_deref().is_some_and(|m| m != "view-share") {
-        cfg.min_view_share = 0.0;
-    }
-    let fp = match args.fp_model.as_deref() {
-        None | Some("view-share") if transfer => None,
-        None | Some("published") => Some(default_fp_model()),
-        Some("none") | Some("view-share") => None,
-        Some(p) => {
-            let text =
-                std::fs::read_to_string(p).with_context(|| format!("reading --fp-model {p}"))?;
-            Some(
-                serde_json::from_str(&text)
-                    .with_context(|| format!("--fp-model {p}: expected a LinearModel JSON"))?,
-            )
-        }
-    };
+    let fp_choice = args
+        .fp_model
+        .as_deref()
+        .map_or(FpChoice::PresetDefault, FpChoice::parse);
+    let fp = fp_choice
+        .resolve(preset, &mut cfg)
+        .context("--fp-model")?;
     let masks = project::mask::open(&args.masks)
         .with_context(|| format!("opening masks {}", args.masks.display()))?;
     let cams = project::camera::read(&args.cameras, args.bundler_list.as_deref(), &|name| {
@@ -191,14 +177,7 @@ pub fn run(args: Args) -> Result<()> {
         "skipped": skipped,
         "warnings": s.warnings,
         "config": cfg,
-        "fp_model": match args.fp_model.as_deref() {
-            None | Some("view-share") if transfer => format!(
-                "default of the transfer preset: view share ≥ {} (no SVM)",
-                cfg.min_view_share
-            ),
-            None => "default of the paper and reference presets: the published 6-feature SVM".into(),
-            Some(m) => m.to_string(),
-        },
+        "fp_model": fp_choice.describe(preset, &cfg),
         "seconds": t0.elapsed().as_secs_f64(),
         "outputs": { "detections": args.output },
     });
@@ -247,8 +226,9 @@ pub struct TrainSfmArgs {
     /// comma-separated list of P, V, psi, max_score, mean_detections, V_per_P.
     #[arg(long, value_name = "SET", requires = "sfm")]
     pub features: Option<String>,
-    /// With --sfm: the projection variant the training detections come from: paper (default)
-    /// or reference — train with the variant you will run `fruitcloud project` with.
+    /// With --sfm: the projection variant the training detections come from: transfer (default,
+    /// as `fruitcloud project`), paper or reference — train with the variant you will run
+    /// `fruitcloud project` with.
     #[arg(long = "sfm-preset", value_name = "NAME", requires = "sfm")]
     pub preset: Option<String>,
     /// With --sfm: box constraint C (default 0.35).
@@ -276,12 +256,17 @@ pub fn train_sfm(
         args.masks.len(),
         gts.len()
     );
-    let mut cfg: ProjectConfig = match args.preset.as_deref() {
-        None => common.section("project")?,
-        Some("paper") => ProjectConfig::paper(),
-        Some("reference") => ProjectConfig::reference(),
-        Some(o) => anyhow::bail!("--sfm-preset {o:?}: expected paper or reference"),
-    };
+    // The same preset rule as `fruitcloud project`: the default preset with the config file's
+    // [project] keys laid over it, or a named preset as it is.
+    let preset = args.preset.as_deref().unwrap_or(DEFAULT_PRESET);
+    let mut cfg =
+        ProjectConfig::preset(preset).map_err(|e| anyhow::anyhow!("--sfm-preset: {e}"))?;
+    if args.preset.is_none() {
+        cfg = common.section_over("project", cfg)?;
+    }
+    // The model replaces the view-share filter when it runs (`project --fp-model M.json`), so it
+    // learns from every candidate, as it will see them.
+    cfg.min_view_share = 0.0;
     cfg.fit_spheres = false;
     let mut tcfg: FpTrainConfig = common.section("train_sfm")?;
     if let Some(f) = &args.features {
