@@ -151,26 +151,72 @@ pub fn visible_share(points: &[[f64; 3]], center: [f64; 3], cells: u32) -> f64 {
     if cells == 0 {
         return 0.0;
     }
-    let dirs = fibonacci_directions(cells);
-    let mut count = vec![0u32; dirs.len()];
+    let owned;
+    let dirs: &[[f64; 3]] = if cells == DEFAULT_CELLS {
+        default_lattice()
+    } else {
+        owned = fibonacci_directions(cells);
+        &owned
+    };
+    let mut marked = vec![false; dirs.len()];
     for p in points {
         let v = [p[0] - center[0], p[1] - center[1], p[2] - center[2]];
         let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         if n == 0.0 || !n.is_finite() {
             continue;
         }
-        let mut best = 0;
-        let mut best_dot = f64::NEG_INFINITY;
-        for (k, d) in dirs.iter().enumerate() {
-            let dot = d[0] * v[0] + d[1] * v[1] + d[2] * v[2];
-            if dot > best_dot {
-                best_dot = dot;
-                best = k;
-            }
-        }
-        count[best] += 1;
+        marked[nearest_direction(dirs, v, n)] = true;
     }
-    count.iter().filter(|&&c| c > 0).count() as f64 / dirs.len() as f64
+    marked.iter().filter(|&&m| m).count() as f64 / dirs.len() as f64
+}
+
+/// The lattice size of [`SphereConfig::default`], kept built.
+const DEFAULT_CELLS: u32 = 256;
+
+fn default_lattice() -> &'static [[f64; 3]] {
+    static L: std::sync::OnceLock<Vec<[f64; 3]>> = std::sync::OnceLock::new();
+    L.get_or_init(|| fibonacci_directions(DEFAULT_CELLS))
+}
+
+/// The first index of the largest `dirs[k] · v` (`n` = |v| > 0): the same index as a scan of
+/// every direction, found by scanning only the lattice rows that can hold it. Lattice point i
+/// has z = 1 − (2i + 1)/N, so z orders the indices: a few points near v's z (its Fibonacci
+/// neighbours sit at Fibonacci index offsets) give a lower bound d* on the best unit dot
+/// product; any direction at least as close to u = v/|v| lies within the chord √(2 − 2d*) of
+/// u, hence within that distance of u's z, and only those indices are scanned, in ascending
+/// order with the same arithmetic and the same strict comparison as the full scan (a margin
+/// of 1e-6 and one index each side cover the rounding of the bound).
+fn nearest_direction(dirs: &[[f64; 3]], v: [f64; 3], n: f64) -> usize {
+    let len = dirs.len();
+    let dot = |d: &[f64; 3]| d[0] * v[0] + d[1] * v[1] + d[2] * v[2];
+    let nf = len as f64;
+    let uz = (v[2] / n).clamp(-1.0, 1.0);
+    let index_of_z = |z: f64| ((1.0 - z) * nf - 1.0) / 2.0;
+    let i0 = index_of_z(uz).round().clamp(0.0, nf - 1.0) as usize;
+    let mut seed = f64::NEG_INFINITY;
+    for off in [0usize, 1, 2, 3, 5, 8, 13, 21, 34] {
+        for i in [i0.checked_sub(off), i0.checked_add(off).filter(|&i| i < len)]
+            .into_iter()
+            .flatten()
+        {
+            seed = seed.max(dot(&dirs[i]));
+        }
+    }
+    let chord = (2.0 - 2.0 * (seed / n).min(1.0)).max(0.0).sqrt() + 1e-6;
+    let lo = index_of_z((uz + chord).min(1.0)).floor() - 1.0;
+    let hi = index_of_z((uz - chord).max(-1.0)).ceil() + 1.0;
+    let lo = lo.clamp(0.0, nf - 1.0) as usize;
+    let hi = hi.clamp(0.0, nf - 1.0) as usize;
+    let mut best = lo;
+    let mut best_dot = f64::NEG_INFINITY;
+    for (k, d) in dirs.iter().enumerate().take(hi + 1).skip(lo) {
+        let dd = dot(d);
+        if dd > best_dot {
+            best_dot = dd;
+            best = k;
+        }
+    }
+    best
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -487,4 +533,71 @@ pub fn fit_sphere_with(points: &[[f64; 3]], cfg: &SphereConfig) -> Option<Sphere
         residual: rms,
         visible_share: visible_share(&inlier_pts, center, cfg.direction_cells),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scan of every direction that [`nearest_direction`] replaces.
+    fn nearest_by_full_scan(dirs: &[[f64; 3]], v: [f64; 3]) -> usize {
+        let mut best = 0;
+        let mut best_dot = f64::NEG_INFINITY;
+        for (k, d) in dirs.iter().enumerate() {
+            let dot = d[0] * v[0] + d[1] * v[1] + d[2] * v[2];
+            if dot > best_dot {
+                best_dot = dot;
+                best = k;
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn banded_nearest_direction_equals_the_full_scan() {
+        // A small LCG: deterministic, no extra dependency.
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut unif = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 11) as f64) / ((1u64 << 53) as f64)
+        };
+        for cells in [1u32, 2, 3, 7, 64, 255, 256, 1000] {
+            let dirs = fibonacci_directions(cells);
+            let mut cases: Vec<[f64; 3]> = Vec::new();
+            // The lattice points themselves (exact ties with their neighbours' rows), the poles,
+            // the axes and scaled copies (tiny and large |v|).
+            for d in &dirs {
+                cases.push(*d);
+                cases.push(d.map(|x| x * 1e-7));
+                cases.push(d.map(|x| x * 3e4));
+            }
+            for a in [
+                [0.0, 0.0, 1.0],
+                [0.0, 0.0, -1.0],
+                [1.0, 0.0, 0.0],
+                [0.0, -1.0, 0.0],
+                [1.0, 1.0, 0.0],
+            ] {
+                cases.push(a);
+            }
+            for _ in 0..20_000 {
+                let v = [unif() - 0.5, unif() - 0.5, unif() - 0.5];
+                let s = 10f64.powf(6.0 * unif() - 4.0);
+                cases.push(v.map(|x| x * s));
+            }
+            for v in cases {
+                let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                if n == 0.0 {
+                    continue;
+                }
+                assert_eq!(
+                    nearest_direction(&dirs, v, n),
+                    nearest_by_full_scan(&dirs, v),
+                    "cells {cells}, v {v:?}"
+                );
+            }
+        }
+    }
 }

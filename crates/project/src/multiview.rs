@@ -41,7 +41,9 @@
 //! `unify_max_distance_m` (two partial views of one apple: a few cm; two touching apples: about
 //! a diameter); points owned by a match not unified stay with it; with `join_radius_m` only the
 //! candidate's points within that distance of the target's centroid join, and the rest (the
-//! neighbour of a merged mask) start a new detection when there are `min_points` of them.
+//! neighbour of a merged mask) start a new detection when there are `min_points` of them and
+//! at least `join_min_share` of the points that joined (not the rim of a fruit larger than the
+//! radius).
 //! Centroids are running sums over the detections' points.
 //!
 //! ## Speed (benches/project)
@@ -162,6 +164,11 @@ pub struct ProjectConfig {
     /// centroid [m] (0: all of them, as the paper and the code). The points left over (the second
     /// fruit of a merged mask) start a new detection when there are `min_points` of them.
     pub join_radius_m: f64,
+    /// The points left over by `join_radius_m` start a new detection only when they are at
+    /// least this share of the points that joined (0: whenever there are `min_points` of them).
+    /// The neighbour of a merged mask brings a cap of its own, comparable to the fruit that
+    /// joined; the rim of a fruit larger than the radius assumes brings a few percent.
+    pub join_min_share: f64,
     /// Detections found in fewer than this share of the photos whose image contains their
     /// centroid are dropped as false positives (0: off; the share is the `view_share` feature).
     pub min_view_share: f64,
@@ -198,6 +205,7 @@ impl ProjectConfig {
             batch: 0,
             unify_max_distance_m: 0.0,
             join_radius_m: 0.0,
+            join_min_share: 0.0,
             min_view_share: 0.0,
         }
     }
@@ -225,6 +233,9 @@ impl ProjectConfig {
             keep_all_without_group: false,
             unify_max_distance_m: 0.05,
             join_radius_m: 0.06,
+            // A 100 mm fruit's rim beyond the 6 cm radius: 1-2 % of its points (py/tests
+            // test_project); a merged neighbour: tens of percent.
+            join_min_share: 0.2,
             min_view_share: 0.1,
             ..ProjectConfig::paper()
         }
@@ -260,6 +271,7 @@ impl ProjectConfig {
         for (name, v) in [
             ("unify_max_distance_m", self.unify_max_distance_m),
             ("join_radius_m", self.join_radius_m),
+            ("join_min_share", self.join_min_share),
             ("min_view_share", self.min_view_share),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
@@ -886,8 +898,11 @@ impl Assoc {
             }
             self.take(p, target, x);
         }
+        let joined = c.points.len() - left.len();
         self.compact(target);
-        if left.len() as u32 >= cfg.min_points.max(1) {
+        if left.len() as u32 >= cfg.min_points.max(1)
+            && left.len() as f64 >= cfg.join_min_share * joined as f64
+        {
             let t = self.new_detection(s);
             self.views[t as usize] += 1;
             for p in left {
