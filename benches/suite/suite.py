@@ -398,6 +398,30 @@ def spread(r):
     return f"{min(r['times_s']):.3f}–{max(r['times_s']):.3f}"
 
 
+def kept_sections(path):
+    """The `<!-- kept: NAME -->` … `<!-- /kept: NAME -->` blocks of an existing BENCHMARKS.md,
+    markers included, in file order (none when the file does not exist)."""
+    try:
+        with open(path) as f:
+            lines = f.read().splitlines()
+    except FileNotFoundError:
+        return []
+    blocks, cur, name = [], None, None
+    for line in lines:
+        s = line.strip()
+        if cur is None and s.startswith("<!-- kept:") and s.endswith("-->"):
+            name = s[len("<!-- kept:"):-3].strip()
+            cur = [line]
+        elif cur is not None:
+            cur.append(line)
+            if s == f"<!-- /kept: {name} -->":
+                blocks.append(cur)
+                cur = None
+    if cur is not None:
+        raise SystemExit(f"{path}: <!-- kept: {name} --> has no closing <!-- /kept: {name} --> line")
+    return blocks
+
+
 def write_markdown(res, a):
     m = res["machine"]
     ls = m.get("lscpu", {})
@@ -570,10 +594,16 @@ def write_markdown(res, a):
         L.append(f"The run measured the first {res.get('sizes_done', '?')} size(s) of each stage (breadth first) before "
                  "it was stopped; `benches/suite/run.sh` resumes from its cells in the work directory.")
         L.append("")
+    # Sections written by other benchmarks (benches/throughput/run.sh, the orchard run...) sit
+    # between `<!-- kept: NAME -->` and `<!-- /kept: NAME -->` lines: carried over unchanged.
+    for block in kept_sections(a.out):
+        L.extend(block)
+        L.append("")
     L.append("## Reproduce")
     L.append("")
     L.append("```sh")
     L.append("bash benches/suite/run.sh            # full run (this file); --quick for a small smoke run")
+    L.append("bash benches/throughput/run.sh --base OLD_BINARY   # the whole-commands section (#21), by hand")
     L.append("python benches/suite/stage.py dbscan sklearn POINTS.npy --repeat 5   # one cell")
     L.append("```")
     L.append("")
