@@ -315,17 +315,26 @@ fn robust_lm(
         RobustLoss::Tukey => 4.685,
         _ => 1.345,
     });
-    let scale_of = |e: &[f64]| {
-        let mut a: Vec<f64> = e.iter().map(|v| v.abs()).collect();
-        (1.4826 * median(&mut a)).max(min_scale)
+    // Buffers reused across the iterations: the residuals at θ, those of a trial step, and the
+    // absolute values the median selects in.
+    let mut scratch: Vec<f64> = Vec::with_capacity(pts.len());
+    let mut scale_of = |e: &[f64]| {
+        scratch.clear();
+        scratch.extend(e.iter().map(|v| v.abs()));
+        (1.4826 * median(&mut scratch)).max(min_scale)
     };
     let prior_cost = |r: f64, sigma: f64| match prior {
         Some((r0, sr)) => 0.5 * (sigma / sr).powi(2) * (r - r0).powi(2),
         None => 0.0,
     };
-    let resid = |th: &[f64; 4]| -> Vec<f64> { pts.iter().map(|p| model(p, th).0).collect() };
+    let resid_into = |th: &[f64; 4], out: &mut Vec<f64>| {
+        out.clear();
+        out.extend(pts.iter().map(|p| model(p, th).0));
+    };
     let mut lambda = 1e-3;
-    let mut e = resid(&th);
+    let mut e = Vec::with_capacity(pts.len());
+    resid_into(&th, &mut e);
+    let mut ne = Vec::with_capacity(pts.len());
     // The first iterations use Huber whatever the loss: the start can be far off, and a
     // redescending loss would discard the good points.
     for it in 0..cfg.max_iterations {
@@ -364,13 +373,13 @@ fn robust_lm(
             };
             let mut nt = [0, 1, 2, 3].map(|d| th[d] + step[d]);
             nt[3] = nt[3].abs();
-            let ne = resid(&nt);
+            resid_into(&nt, &mut ne);
             let new_cost =
                 ne.iter().map(|&v| rho(loss, v, k)).sum::<f64>() + prior_cost(nt[3], sigma);
             if new_cost.is_finite() && new_cost <= cur {
                 let small = step.norm() < 1e-10;
                 th = nt;
-                e = ne;
+                std::mem::swap(&mut e, &mut ne);
                 lambda = (lambda * 0.3).max(1e-12);
                 improved = !small;
                 break;
