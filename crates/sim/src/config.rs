@@ -28,6 +28,11 @@ pub struct SimConfig {
     pub sfm: SfmConfig,
     /// The Kinect v2-like RGB-D sensor (`--rgbd`).
     pub rgbd: RgbdConfig,
+    /// The false-positive sources of a real row (`[simulate.clutter]`; off by default, `profile
+    /// = "thesis"` or `fruitcloud simulate --clutter thesis` switches them on). Not written when
+    /// off, so the default row's files stay byte for byte those without the section.
+    #[serde(skip_serializing_if = "ClutterConfig::is_off")]
+    pub clutter: ClutterConfig,
 }
 
 impl Default for SimConfig {
@@ -43,6 +48,7 @@ impl Default for SimConfig {
             segmenter: SegmenterConfig::default(),
             sfm: SfmConfig::default(),
             rgbd: RgbdConfig::default(),
+            clutter: ClutterConfig::default(),
         }
     }
 }
@@ -676,6 +682,163 @@ impl Default for RgbdConfig {
             ir_noise_sd: 40.0,
             min_ir: 60.0,
             box_min_visible_share: 0.1,
+        }
+    }
+}
+
+/// Which false-positive sources `[simulate.clutter]` switches on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ClutterProfile {
+    /// None: the clean row of METHODS §6 (the default; every existing fixture).
+    #[default]
+    None,
+    /// Every source of [`ClutterConfig`] with its knob; the defaults of the knobs are the values
+    /// calibrated so that the plain P4 pipeline on H1 E+W reproduces P4 Table 2's false-positive
+    /// pattern and P5 Table 2's FS → FPr step (`benches/cluster/fp-calibration.md`).
+    Thesis,
+}
+
+impl std::str::FromStr for ClutterProfile {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "none" | "off" => Ok(ClutterProfile::None),
+            "thesis" => Ok(ClutterProfile::Thesis),
+            _ => Err(format!("clutter profile {s:?}: expected none or thesis")),
+        }
+    }
+}
+
+/// The false positives of a real row, which the clean simulator lacks (issue 17): on LFuji-air
+/// the P4 false-positive thresholds cut FDR_L from 15.6 % to 9.8 % at the same Success_L (P4
+/// Table 2), while on the clean simulator 80-89 % of the clusters are fruit before any filter.
+/// Every source is physical; each knob set to 0 switches its source off. Everything is drawn
+/// from its own random streams, so a row with clutter has the same trees, fruit and leaves as
+/// the row without. Labels: leaves stay `LEAF`, twigs `WOOD`, hardware and tags `OTHER`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ClutterConfig {
+    /// `none` (default) or `thesis`.
+    pub profile: ClutterProfile,
+    /// Share of leaf spurs whose leaves are glossy (young, waxy leaves of the shoot tips, wet
+    /// leaves): a specular lobe adds `lobe · cos(α)^lobe_exponent` to their apparent
+    /// reflectance, so they read as bright as fruit, but only near normal incidence — bright
+    /// patches of a few cm on neighbouring leaves, fruit-sized blobs after DBSCAN.
+    pub glossy_spur_share: f64,
+    /// Peak of a glossy leaf's lobe at normal incidence [%], uniform per spur in `[min, max]`.
+    pub glossy_leaf_lobe: [f64; 2],
+    /// Share of wood segments with a lobe (smooth young bark, wet bark).
+    pub glossy_wood_share: f64,
+    /// Peak of a glossy wood segment's lobe [%], uniform in `[min, max]`.
+    pub glossy_wood_lobe: [f64; 2],
+    /// Exponent `n` of the lobe's `cos(α)^n` (its width: n = 20 halves it at 15°).
+    pub lobe_exponent: f64,
+    /// Bright twigs per tree: water sprouts and pruning stubs with pale, smooth bark, straight
+    /// cylinders hanging off the scaffolds in the canopy volume.
+    pub twigs_per_tree: u32,
+    /// Twig radius, uniform in `[min, max]` [m] (3-8 mm).
+    pub twig_radius_m: [f64; 2],
+    /// Twig length, uniform in `[min, max]` [m].
+    pub twig_length_m: [f64; 2],
+    /// Twig intrinsic ρ: mean, sd [%] (pale bark reads like fruit).
+    pub twig_rho: [f64; 2],
+    /// One trellis post every this many trees (0 = none), between two trunks, plus one beyond
+    /// each end of the row: wooden, concrete or galvanised posts, a bright stripe where the
+    /// beam meets them square and a cut top.
+    pub post_every_trees: u32,
+    /// Post radius, uniform in `[min, max]` [m] (8-12 cm posts).
+    pub post_radius_m: [f64; 2],
+    /// Post height above the ground [m].
+    pub post_height_m: f64,
+    /// Post intrinsic ρ: mean, sd [%], one per post.
+    pub post_rho: [f64; 2],
+    /// Heights of the trellis wires along the row centre line [m] (empty = none).
+    pub wire_heights_m: Vec<f64>,
+    /// Wire radius [m] (2-4 mm wires).
+    pub wire_radius_m: f64,
+    /// Wire ρ: mean, sd [%], one per 0.5 m (galvanised steel, specular where it faces the beam).
+    pub wire_rho: [f64; 2],
+    /// Height of the drip line along the row centre line [m] (0 = none).
+    pub drip_height_m: f64,
+    /// Drip-line radius [m] (16 mm polyethylene tube).
+    pub drip_radius_m: f64,
+    /// Drip-line ρ: mean, sd [%] (black tube, glossy).
+    pub drip_rho: [f64; 2],
+    /// Spacing of the drippers (emitters) on the line [m] (0 = none): small bulges.
+    pub dripper_spacing_m: f64,
+    /// Dripper radius [m].
+    pub dripper_radius_m: f64,
+    /// Dripper ρ: mean, sd [%].
+    pub dripper_rho: [f64; 2],
+    /// Tree tags and labels per tree (retro-reflective markers and labels on the scaffolds).
+    pub tags_per_tree: u32,
+    /// Tag radius [m] (round cards).
+    pub tag_radius_m: f64,
+    /// Tag ρ: mean, sd on the sensor's byte scale; above 100 is a retro-reflector (VLP-16
+    /// bytes 101-255), clipped to 255.
+    pub tag_rho: [f64; 2],
+    /// Incidence exponent `k` of posts, wires, drip line and drippers.
+    pub hardware_k: f64,
+    /// Incidence exponent `k` of tags (retro-reflective sheeting has a flat angular response).
+    pub tag_k: f64,
+    /// Subsurface scattering in the fruit flesh: 905 nm light penetrates apple tissue several
+    /// mm before it scatters back, so a return from an apple comes from inside the skin, from a
+    /// depth that varies from pulse to pulse — its range is pushed back by `max(0, N(mean, sd))`
+    /// [m] (`[0, 0]` = off). Real fruit caps are therefore thicker along the beam than a
+    /// surface: with a pure surface the one-sided caps that pass R ≥ 60 % are so flat that a
+    /// quarter of them fall under P4's Ψ ≥ 0.46 and its false-positive thresholds remove fruit,
+    /// while on LFuji-air they keep Success_L (P4 Table 2).
+    pub apple_subsurface_m: [f64; 2],
+}
+
+impl ClutterConfig {
+    /// Whether the clutter is off (the profile `none`).
+    pub fn is_off(&self) -> bool {
+        self.profile == ClutterProfile::None
+    }
+
+    /// The calibrated thesis profile (the knobs' defaults, switched on).
+    pub fn thesis() -> Self {
+        ClutterConfig {
+            profile: ClutterProfile::Thesis,
+            ..ClutterConfig::default()
+        }
+    }
+}
+
+impl Default for ClutterConfig {
+    fn default() -> Self {
+        ClutterConfig {
+            profile: ClutterProfile::None,
+            glossy_spur_share: 0.055,
+            glossy_leaf_lobe: [15.0, 35.0],
+            glossy_wood_share: 0.05,
+            glossy_wood_lobe: [20.0, 40.0],
+            lobe_exponent: 20.0,
+            twigs_per_tree: 20,
+            twig_radius_m: [0.003, 0.008],
+            twig_length_m: [0.08, 0.25],
+            twig_rho: [68.0, 6.0],
+            post_every_trees: 5,
+            post_radius_m: [0.04, 0.06],
+            post_height_m: 3.2,
+            post_rho: [55.0, 12.0],
+            wire_heights_m: vec![1.0, 2.0, 3.0],
+            wire_radius_m: 0.0015,
+            wire_rho: [75.0, 10.0],
+            drip_height_m: 0.4,
+            drip_radius_m: 0.008,
+            drip_rho: [30.0, 5.0],
+            dripper_spacing_m: 0.5,
+            dripper_radius_m: 0.012,
+            dripper_rho: [45.0, 10.0],
+            tags_per_tree: 1,
+            tag_radius_m: 0.025,
+            tag_rho: [200.0, 30.0],
+            hardware_k: 1.0,
+            tag_k: 0.5,
+            apple_subsurface_m: [0.003, 0.006],
         }
     }
 }

@@ -55,6 +55,7 @@
 #![deny(missing_docs)]
 
 pub mod bvh;
+pub mod clutter;
 pub mod config;
 pub mod error;
 pub mod geometry;

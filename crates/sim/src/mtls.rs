@@ -21,7 +21,7 @@
 //! the left: the East pass drives north, the West pass south, both with the row on the left.
 
 use crate::bvh::Bvh;
-use crate::config::SimConfig;
+use crate::config::{MaterialConfig, SimConfig};
 use crate::error::{Error, Result};
 use crate::geometry::{Ray, intersect_ground};
 use crate::reflectance;
@@ -367,6 +367,11 @@ pub struct Scanner<'a> {
     bvh: &'a Bvh,
     plan: &'a PassPlan,
     calib: Calibration,
+    /// Incidence response of the clutter's hardware and tags.
+    hardware: MaterialConfig,
+    retro: MaterialConfig,
+    /// Subsurface depth of apple returns, mean and sd [m] (0 without clutter).
+    subsurface_m: [f64; 2],
 }
 
 fn ground_rho(cfg: &SimConfig, p: V3) -> f64 {
@@ -386,11 +391,25 @@ fn ground_rho(cfg: &SimConfig, p: V3) -> f64 {
 impl<'a> Scanner<'a> {
     /// A scanner of `plan` over `scene` traced with `bvh` (built from `scene.prims_for(..)`).
     pub fn new(scene: &'a Scene, bvh: &'a Bvh, plan: &'a PassPlan) -> Self {
+        let c = &scene.config.clutter;
+        let response = |k: f64| MaterialConfig {
+            rho_mean: 0.0,
+            rho_sd: 0.0,
+            k,
+            noise_sd: None,
+        };
         Scanner {
             scene,
             bvh,
             plan,
             calib: Calibration::for_model(MODEL),
+            hardware: response(c.hardware_k),
+            retro: response(c.tag_k),
+            subsurface_m: if c.is_off() {
+                [0.0, 0.0]
+            } else {
+                c.apple_subsurface_m
+            },
         }
     }
 
@@ -446,15 +465,16 @@ impl<'a> Scanner<'a> {
                     continue;
                 }
                 let p = ray.o + ray.d * hit.t;
-                let (material, rho, label) = match obj {
+                let (material, rho, label, lobe) = match obj {
                     Some(o) => {
                         let o = &self.scene.objects[o as usize];
-                        (o.material, f64::from(o.rho), o.label)
+                        (o.material, f64::from(o.rho), o.label, f64::from(o.lobe))
                     }
                     None => (
                         Material::Ground,
                         ground_rho(cfg, p),
                         pointcloud::label::OTHER,
+                        0.0,
                     ),
                 };
                 let mat = match material {
@@ -462,11 +482,32 @@ impl<'a> Scanner<'a> {
                     Material::Leaf => &rc.leaf,
                     Material::Wood => &rc.wood,
                     Material::Ground => &rc.ground,
+                    Material::Hardware => &self.hardware,
+                    Material::Retro => &self.retro,
                 };
                 let cos_a = -hit.n.dot(ray.d);
-                let ret = reflectance::apparent(rc, mat, rho, cos_a, hit.d_edge, &mut rng);
-                let range =
+                let ret = if lobe > 0.0 || material == Material::Retro {
+                    let surface = reflectance::Surface {
+                        rho,
+                        lobe,
+                        lobe_exponent: cfg.clutter.lobe_exponent,
+                        max: if material == Material::Retro {
+                            255.0
+                        } else {
+                            100.0
+                        },
+                    };
+                    reflectance::apparent_with(rc, mat, &surface, cos_a, hit.d_edge, &mut rng)
+                } else {
+                    reflectance::apparent(rc, mat, rho, cos_a, hit.d_edge, &mut rng)
+                };
+                let mut range =
                     hit.t + ret.range_push_m + crate::rng::normal(&mut rng, 0.0, m.range_noise_m);
+                let [sub_mean, sub_sd] = self.subsurface_m;
+                if material == Material::Apple && (sub_mean > 0.0 || sub_sd > 0.0) {
+                    // Subsurface scattering in the flesh ([simulate.clutter]).
+                    range += crate::rng::normal(&mut rng, sub_mean, sub_sd).max(0.0);
+                }
                 let units = (range / DISTANCE_UNIT_M).round();
                 if !(1.0..=65535.0).contains(&units) || range > m.max_range_m {
                     continue;

@@ -14,6 +14,10 @@
 //! (`d_edge < w_edge`) are *mixed pixels*: the range is pushed back along the ray by U(2, 20) cm
 //! and R scaled by U(0.2, 0.8). The sensor reports R as an integer byte (VLP-16 calibrated
 //! reflectivity, 0-100 for diffuse targets).
+//!
+//! With `[simulate.clutter]` on ([`crate::clutter`]), [`apparent_with`] adds a specular lobe
+//! `lobe · cos(α)^n` inside the bracket for glossy leaves and bark, and retro-reflective tags
+//! read above 100 (the VLP-16 reports retro-reflectors as bytes 101-255), clipped to 255.
 
 use crate::config::{MaterialConfig, ReflectanceConfig};
 use crate::rng::std_normal;
@@ -29,10 +33,24 @@ pub struct Return {
 }
 
 impl Return {
-    /// The reflectivity byte the VLP-16 would report (0..=100 here).
+    /// The reflectivity byte the VLP-16 would report (0..=100 for diffuse targets, 101..=255
+    /// for the retro-reflectors of `[simulate.clutter]`).
     pub fn byte(&self) -> u8 {
-        self.reflectance.round().clamp(0.0, 100.0) as u8
+        self.reflectance.round().clamp(0.0, 255.0) as u8
     }
+}
+
+/// The object-specific terms of [`apparent_with`] beyond the material.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Surface {
+    /// The object's intrinsic ρ [%] (above 100 for a retro-reflector).
+    pub rho: f64,
+    /// Peak of the specular lobe at normal incidence [%] (0: none).
+    pub lobe: f64,
+    /// Exponent `n` of the lobe's `cos(α)^n`.
+    pub lobe_exponent: f64,
+    /// Largest apparent reflectance (100 for diffuse targets, 255 for retro-reflectors).
+    pub max: f64,
 }
 
 /// Applies the model to a hit: `rho` the object's intrinsic ρ [%], `cos_incidence` = |n·d|,
@@ -45,14 +63,38 @@ pub fn apparent<R: Rng + ?Sized>(
     d_edge: f64,
     rng: &mut R,
 ) -> Return {
+    let surface = Surface {
+        rho,
+        lobe: 0.0,
+        lobe_exponent: 1.0,
+        max: 100.0,
+    };
+    apparent_with(cfg, material, &surface, cos_incidence, d_edge, rng)
+}
+
+/// [`apparent`] with a specular lobe and another ceiling (`[simulate.clutter]`):
+/// `R = clip(s · ((ρ · cos(α)^k + lobe · cos(α)^n) · f_edge + N(0, σ)), 0, max)`.
+pub fn apparent_with<R: Rng + ?Sized>(
+    cfg: &ReflectanceConfig,
+    material: &MaterialConfig,
+    surface: &Surface,
+    cos_incidence: f64,
+    d_edge: f64,
+    rng: &mut R,
+) -> Return {
+    let rho = surface.rho;
     let w = cfg.edge_width_m;
     let f_edge = if w > 0.0 {
         0.5 + 0.5 * (d_edge / w).min(1.0)
     } else {
         1.0
     };
-    let mut r = rho * cos_incidence.clamp(0.0, 1.0).powf(material.k) * f_edge
-        + material.noise_sd.unwrap_or(cfg.noise_sd) * std_normal(rng);
+    let cos = cos_incidence.clamp(0.0, 1.0);
+    let mut diffuse = rho * cos.powf(material.k);
+    if surface.lobe > 0.0 {
+        diffuse += surface.lobe * cos.powf(surface.lobe_exponent);
+    }
+    let mut r = diffuse * f_edge + material.noise_sd.unwrap_or(cfg.noise_sd) * std_normal(rng);
     let mut push = 0.0;
     if d_edge < w
         && cfg.mixed_pixel_fraction > 0.0
@@ -64,7 +106,7 @@ pub fn apparent<R: Rng + ?Sized>(
         r *= f0 + (f1 - f0).max(0.0) * rng.random::<f64>();
     }
     Return {
-        reflectance: (r * cfg.scale).clamp(0.0, 100.0),
+        reflectance: (r * cfg.scale).clamp(0.0, surface.max),
         range_push_m: push,
     }
 }
@@ -101,6 +143,46 @@ mod tests {
         assert!(
             (sd - cfg.apple.noise_sd.unwrap()).abs() < 0.5,
             "apple noise sd {sd}"
+        );
+    }
+
+    #[test]
+    fn lobe_brightens_near_normal_and_retro_reads_above_100() {
+        let cfg = ReflectanceConfig {
+            noise_sd: 0.0,
+            mixed_pixel_fraction: 0.0,
+            ..Default::default()
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let glossy = Surface {
+            rho: 48.5,
+            lobe: 30.0,
+            lobe_exponent: 20.0,
+            max: 100.0,
+        };
+        let face = apparent_with(&cfg, &cfg.leaf, &glossy, 1.0, 0.02, &mut rng);
+        assert!((face.reflectance - 78.5).abs() < 1e-9);
+        let c45 = 45f64.to_radians().cos();
+        let side = apparent_with(&cfg, &cfg.leaf, &glossy, c45, 0.02, &mut rng);
+        let matte = apparent(&cfg, &cfg.leaf, 48.5, c45, 0.02, &mut rng);
+        assert!(side.reflectance - matte.reflectance < 0.05);
+        let tag = Surface {
+            rho: 200.0,
+            lobe: 0.0,
+            lobe_exponent: 1.0,
+            max: 255.0,
+        };
+        let k = MaterialConfig {
+            k: 0.5,
+            noise_sd: None,
+            ..cfg.wood.clone()
+        };
+        let r = apparent_with(&cfg, &k, &tag, 0.8, 0.02, &mut rng);
+        assert_eq!(r.byte(), (200.0 * 0.8f64.sqrt()).round() as u8);
+        let hot = Surface { rho: 400.0, ..tag };
+        assert_eq!(
+            apparent_with(&cfg, &k, &hot, 1.0, 0.02, &mut rng).byte(),
+            255
         );
     }
 

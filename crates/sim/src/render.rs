@@ -137,12 +137,14 @@ impl<'a> World<'a> {
                         blush_dir: V3::default(),
                     }
                 }
-                Material::Wood | Material::Ground => {
+                Material::Wood | Material::Ground | Material::Hardware | Material::Retro => {
                     let k = 0.85 + 0.3 * rng.random::<f64>();
-                    let base = if o.material == Material::Wood {
-                        cfg.wood_rgb
-                    } else {
-                        cfg.ground_rgb
+                    // Hardware (`[simulate.clutter]`): grey steel and concrete, white tags.
+                    let base = match o.material {
+                        Material::Wood => cfg.wood_rgb,
+                        Material::Hardware => [150.0, 150.0, 145.0],
+                        Material::Retro => [235.0, 235.0, 225.0],
+                        _ => cfg.ground_rgb,
                     };
                     Look {
                         albedo: base.map(|v| v * k),

@@ -30,6 +30,8 @@ pub enum Stream {
     Rgbd = 9,
     /// Object colours.
     Colour = 10,
+    /// False-positive sources of `[simulate.clutter]`, per (tree, purpose).
+    Clutter = 11,
 }
 
 fn splitmix(mut z: u64) -> u64 {

@@ -13,6 +13,7 @@ use crate::rng::{Stream, normal, std_normal, stream};
 use crate::vec3::V3;
 use pointcloud::label;
 use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 /// The material of an object.
@@ -27,6 +28,10 @@ pub enum Material {
     Wood,
     /// The ground.
     Ground,
+    /// Orchard hardware: posts, trellis wires, drip line and drippers (`[simulate.clutter]`).
+    Hardware,
+    /// Retro-reflective tags and labels (`[simulate.clutter]`): bytes above 100.
+    Retro,
 }
 
 /// One object (an apple, a leaf, a wood segment): the unit that shares one intrinsic ρ.
@@ -40,6 +45,9 @@ pub struct Object {
     pub label: i32,
     /// Tree index (0-based).
     pub tree: u16,
+    /// Peak of a specular lobe added at normal incidence [%] (0: none; glossy leaves and wood of
+    /// `[simulate.clutter]`).
+    pub lobe: f32,
 }
 
 /// One apple.
@@ -106,7 +114,7 @@ fn draw_rho<R: Rng + ?Sized>(rng: &mut R, m: &MaterialConfig) -> f32 {
 }
 
 /// A polyline along which spurs may grow, with its cumulative length.
-struct Limb {
+pub(crate) struct Limb {
     pts: Vec<V3>,
     cum: Vec<f64>,
 }
@@ -119,10 +127,10 @@ impl Limb {
         }
         Limb { pts, cum }
     }
-    fn len(&self) -> f64 {
+    pub(crate) fn len(&self) -> f64 {
         *self.cum.last().unwrap()
     }
-    fn at(&self, s: f64) -> V3 {
+    pub(crate) fn at(&self, s: f64) -> V3 {
         let k = self
             .cum
             .partition_point(|&c| c < s)
@@ -142,6 +150,9 @@ struct Builder<'a> {
     cfg: &'a SimConfig,
     objects: Vec<Object>,
     prims: Vec<Prim>,
+    /// The tree's clutter stream (glossy spurs and wood), when `[simulate.clutter]` is on: its
+    /// own stream, so the tree geometry does not depend on the clutter.
+    clutter: Option<ChaCha8Rng>,
 }
 
 impl Builder<'_> {
@@ -151,12 +162,29 @@ impl Builder<'_> {
             rho,
             label,
             tree,
+            lobe: 0.0,
         });
         (self.objects.len() - 1) as u32
     }
 
+    /// A lobe peak for a new glossy object: `share` of the draws get U(lobe) [%], the rest 0
+    /// (always 0 without clutter).
+    fn glossy(&mut self, share: f64, lobe: [f64; 2]) -> f32 {
+        let Some(rng) = self.clutter.as_mut() else {
+            return 0.0;
+        };
+        let u: f64 = rng.random();
+        let v: f64 = rng.random();
+        if u < share {
+            (lobe[0] + (lobe[1] - lobe[0]).max(0.0) * v) as f32
+        } else {
+            0.0
+        }
+    }
+
     /// Wood along a polyline, radius tapering from `r0` to `r1`, one ρ per `wood_segment_m`.
     fn wood<R: Rng + ?Sized>(&mut self, rng: &mut R, pts: &[V3], r0: f64, r1: f64, tree: u16) {
+        let cfg = self.cfg;
         let total: f64 = pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
         let seg_len = self.cfg.reflectance.wood_segment_m.max(0.01);
         let mut s = 0.0;
@@ -171,6 +199,9 @@ impl Builder<'_> {
             if s >= next_rho_at {
                 let rho = draw_rho(rng, &self.cfg.reflectance.wood);
                 obj = self.object(Material::Wood, rho, label::WOOD, tree);
+                let c = &cfg.clutter;
+                let lobe = self.glossy(c.glossy_wood_share, c.glossy_wood_lobe);
+                self.objects[obj as usize].lobe = lobe;
                 next_rho_at += seg_len;
             }
             let f = if total > 0.0 { s / total } else { 0.0 };
@@ -185,6 +216,16 @@ impl Builder<'_> {
                 object: obj,
             });
             s += h;
+        }
+    }
+}
+
+impl<'a> Builder<'a> {
+    fn clutter_sink(&mut self) -> crate::clutter::Sink<'_> {
+        crate::clutter::Sink {
+            cfg: &self.cfg.clutter,
+            objects: &mut self.objects,
+            prims: &mut self.prims,
         }
     }
 }
@@ -209,6 +250,7 @@ impl Scene {
             cfg,
             objects: Vec::new(),
             prims: Vec::new(),
+            clutter: None,
         };
         // Trunk positions along the row.
         let mut srng = stream(cfg.seed, Stream::Spacing, 0, 0);
@@ -249,6 +291,8 @@ impl Scene {
                 zone_y: [y - half_prev, y + half_next],
                 fruit_count: count,
             });
+            b.clutter =
+                (!cfg.clutter.is_off()).then(|| stream(cfg.seed, Stream::Clutter, i as u64, 0));
             let limbs = Self::grow_wood(&mut b, &mut rng, base, tree);
             let first_id = fruits.len() as u32 + 1;
             Self::place_fruit(
@@ -262,6 +306,12 @@ impl Scene {
                 count,
             );
             Self::grow_leaves(&mut b, &mut rng, &limbs, tree, base, &mut leaves);
+            if !cfg.clutter.is_off() {
+                let mut crng = stream(cfg.seed, Stream::Clutter, i as u64, 1);
+                crate::clutter::twigs(&mut b.clutter_sink(), &mut crng, &limbs, tree);
+                crate::clutter::tags(&mut b.clutter_sink(), &mut crng, &limbs, tree);
+            }
+            b.clutter = None;
         }
         // Nudge leaves off the fruit they would pierce (a leaf lies on an apple, not through it).
         push_leaves_off_fruit(&mut leaves, &fruits);
@@ -270,6 +320,12 @@ impl Scene {
                 shape: Shape::Disc { c, n, r, bend },
                 object: obj,
             });
+        }
+        if !cfg.clutter.is_off() {
+            let trunks: Vec<V3> = trees.iter().map(|t| t.base).collect();
+            let mut crng = stream(cfg.seed, Stream::Clutter, u64::MAX, 0);
+            let h = sc.canopy.half_length_m;
+            crate::clutter::hardware(&mut b.clutter_sink(), &mut crng, &trunks, h);
         }
         // Ground: 0.5 m tiles with their own ρ.
         let w = sc.ground_half_width_m;
@@ -516,6 +572,7 @@ impl Scene {
         base: V3,
         out: &mut Vec<(V3, V3, f64, f64, u32)>,
     ) {
+        let cfg_all = b.cfg;
         let cc = b.cfg.scene.canopy.clone();
         let total: f64 = limbs.iter().map(Limb::len).sum();
         if total <= 0.0 || cc.leaves_per_tree == 0 {
@@ -541,6 +598,8 @@ impl Scene {
             let f = rng.random::<f64>().powf(1.0 / (1.0 + cc.spur_tip_bias));
             let spur = limb.at(f * limb.len()) + in_ball(rng, cc.spur_radius_m * 0.5);
             let n_leaves = rng.random_range(lmin..=lmax) as usize;
+            let cl = &cfg_all.clutter;
+            let lobe = b.glossy(cl.glossy_spur_share, cl.glossy_leaf_lobe);
             for _ in 0..n_leaves.min(cc.leaves_per_tree - made) {
                 let c = spur + in_ball(rng, cc.spur_radius_m);
                 let out_dir = V3::new((c.x - base.x).signum(), 0.0, 0.0);
@@ -563,6 +622,7 @@ impl Scene {
                     label::LEAF,
                     tree,
                 );
+                b.objects[obj as usize].lobe = lobe;
                 out.push((c, n, r, bend, obj));
                 made += 1;
             }
@@ -581,7 +641,10 @@ impl Scene {
         let mut out = Vec::with_capacity(self.prims.len());
         for p in &self.prims {
             match p.shape {
-                Shape::Disc { c, n, r, bend } => {
+                // Leaves only: tags and post tops (`[simulate.clutter]`) are discs too.
+                Shape::Disc { c, n, r, bend }
+                    if self.objects[p.object as usize].material == Material::Leaf =>
+                {
                     let shift = V3::new(
                         normal(&mut rng, 0.0, air.leaf_shift_m),
                         normal(&mut rng, 0.0, air.leaf_shift_m),

@@ -240,6 +240,7 @@ fn rgbd_range_and_intensity_match_hand_computed_values() {
         rho,
         label: label::LEAF,
         tree: 0,
+        lobe: 0.0,
     };
     let (s60, c60) = (60f64.to_radians().sin(), 60f64.to_radians().cos());
     let mut tilted = wall(V3::new(0.0, 2.0, 0.0), V3::new(s60, -c60, 0.0));

@@ -25,6 +25,7 @@ Examples:
                                       # 582 full-size masks (11 trees), no photos/: P7 speed input
   fruitcloud simulate --trees 1 --rgbd --out kinect/      # Kinect v2-like captures
   fruitcloud simulate --rows 3 --trees 11 --seed 9 --out orchard/  # 3 rows + orchard.toml
+  fruitcloud simulate --trees 3 --clutter thesis --out sim/  # + the false positives of a real row
 
 Writes lidar/<pass>.pcap and .mcap (VLP-16 packets, PPS-locked clock, $GPRMC position packets),
 gnss/<pass>.txt (GRAP TXT, 20 Hz) and .nmea, gt/annotations/TreeNN/*.txt, gt/field_counts.csv,
@@ -82,6 +83,11 @@ pub struct Args {
     /// scanner's distance from the row, [simulate.mtls] distance_from_row_m: 4.8 m).
     #[arg(long, value_name = "M", requires = "rows")]
     row_spacing: Option<f64>,
+    /// False-positive sources of a real row: none (default) or thesis — glossy leaves and
+    /// bark, bright twigs, posts, trellis wires, drip line, retro-reflective tags, calibrated to
+    /// P4/P5 Table 2 ([simulate.clutter]; benches/cluster/fp-calibration.md).
+    #[arg(long, value_name = "PROFILE")]
+    clutter: Option<String>,
     /// Output directory (created).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -116,6 +122,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(n) = args.false_blobs {
         cfg.segmenter.false_blobs_per_photo = n;
+    }
+    if let Some(p) = &args.clutter {
+        cfg.clutter.profile = p
+            .parse::<sim::config::ClutterProfile>()
+            .map_err(|e| anyhow::anyhow!("--clutter: {e}"))?;
     }
     let passes = match &args.passes {
         Some(list) => PassSpec::parse_list(list)?,
