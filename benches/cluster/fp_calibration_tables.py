@@ -70,7 +70,7 @@ def read_ply(path):
 
 def class_stats(out, names):
     acc = {}
-    mixed = [0, 0]
+    mixed = [0, 0, 0, 0]  # points, mixed, points with R ≥ 60, mixed among them
     for n in names:
         tdir = os.path.join(out, n, "sim", "truth")
         for fn in sorted(os.listdir(tdir)):
@@ -79,6 +79,13 @@ def class_stats(out, names):
             c = read_ply(os.path.join(tdir, fn))
             lab = c["label"].astype(np.int64)
             r = c["reflectance"].astype(np.float64)
+            mx = next((c[k] for k in c if k.endswith("mixed_pixel")), None)
+            if mx is not None:
+                mx = mx > 0
+                mixed[0] += len(r)
+                mixed[1] += int(mx.sum())
+                mixed[2] += int((r >= 60).sum())
+                mixed[3] += int((mx & (r >= 60)).sum())
             for cls, sel in [("apple", lab >= 1), ("leaf", lab == -1), ("wood", lab == -2),
                              ("other (hardware, tags)", lab == -3)]:
                 a = acc.setdefault(cls, [0.0, 0.0, 0, 0, 0])
@@ -87,7 +94,7 @@ def class_stats(out, names):
                 a[2] += int(sel.sum())
                 a[3] += int((r[sel] >= 60).sum())
                 a[4] += int((r[sel] > 100).sum())
-    return acc
+    return acc, mixed
 
 
 def main():
@@ -136,7 +143,7 @@ def main():
          0.0 <= fpr["f1"] - fs["f1"] <= 0.06,
          f"{fs['f1']:.3f} → {fpr['f1']:.3f} ({fpr['f1'] - fs['f1']:+.3f})"),
     ]
-    acc = class_stats(out, names)
+    acc, mixed = class_stats(out, names)
     for cls, (tm, tsd) in TABLE1.items():
         s = acc.get(cls)
         if s and s[2]:
@@ -162,7 +169,12 @@ def main():
         print(f"| {cls} | {s[2]} | {m:.1f} | {sd:.1f} | {ts} | {s[3] / s[2]:.4f} | {s[4]} |")
     n60 = sum(s[3] for s in acc.values())
     if n60:
-        print(f"\nR ≥ 60 keeps {n60} points, {acc['apple'][3] / n60:.1%} of them on apples.\n")
+        print(f"\nR ≥ 60 keeps {n60} points, {acc['apple'][3] / n60:.1%} of them on apples.")
+    if mixed[0]:
+        print(f"Mixed pixels (silhouette returns pushed back, `[simulate.reflectance] "
+              f"mixed_pixel_fraction`): {mixed[1] / mixed[0]:.2%} of all points, "
+              f"{mixed[3] / max(mixed[2], 1):.2%} of those with R ≥ 60.")
+    print()
     print("## Every variant, pooled\n")
     print("| run | provenance | D | Success_L | FDR_L | DR | R | P | F1 | TP | FP | MD |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
