@@ -11,7 +11,8 @@
 //! [`SimConfig`] → [`Scene::generate`] (deterministic in the seed) → [`bvh::Bvh`] over spheres,
 //! bent discs and cylinders → [`mtls::scan_pass`] (one ray per laser firing at the VLP-16's real
 //! timing, METHODS §1.1; apparent reflectance by the physical model of METHODS §6 in
-//! [`reflectance`]) → encoder of `pcap-velodyne`.
+//! [`reflectance`]) → encoder of `pcap-velodyne`. `[simulate.clutter]` ([`clutter`], off by
+//! default) adds the false-positive sources of a real row.
 //!
 //! ## Cameras and RGB-D
 //! [`photos`] builds a Fuji-SfM-like photo set (Canon EOS 60D-like, 18 mm, 3 m from the row, a

@@ -18,6 +18,10 @@
 //! With `[simulate.clutter]` on ([`crate::clutter`]), [`apparent_with`] adds a specular lobe
 //! `lobe · cos(α)^n` inside the bracket for glossy leaves and bark, and retro-reflective tags
 //! read above 100 (the VLP-16 reports retro-reflectors as bytes 101-255), clipped to 255.
+//! That profile's calibration against P4 Table 2 / P5 Table 2 (the false positives of a real
+//! row, with P4 Table 1's class statistics kept: apples 45.0/18.7 %, leaves 27.9/14.0 %, wood
+//! 28.2/16.1 % over all points) is `benches/cluster/fp-calibration.md`, checked by
+//! `benches/cluster/fp-calibration.sh`.
 
 use crate::config::{MaterialConfig, ReflectanceConfig};
 use crate::rng::std_normal;
