@@ -24,6 +24,7 @@ Examples:
   fruitcloud replay capture.pcap --to 127.0.0.1:2368 # the packets over UDP, with their timing
   fruitcloud decode --listen 127.0.0.1:2368 -o live.csv
   fruitcloud georef --lidar capture.pcap --gnss track.txt --preset grap-mtls -o row.las
+  fruitcloud live --lidar 127.0.0.1:2368 --gnss udp://127.0.0.1:10110 -o run/   # counts while driving
   fruitcloud detect row.las --gt annotations/ -o detections.json --json
   fruitcloud convert cloud.ply cloud.las            # any cloud format to any other
   fruitcloud orchard orchard.toml -o results/       # every row of a manifest → GIS map, trees.csv
@@ -37,6 +38,9 @@ enum Command {
     Replay(cmd::replay::Args),
     /// Georeference LiDAR points with an RTK-GNSS track.
     Georef(cmd::georef::Args),
+    /// Count fruit per tree while the platform drives (UDP packets + NMEA), then write the
+    /// offline georef + detect outputs.
+    Live(cmd::live::Args),
     /// Detect fruit in LiDAR clouds (P4/P5 pipeline).
     Detect(cmd::detect::Args),
     /// Train the SVM classifiers from annotated trees.
@@ -73,6 +77,7 @@ fn main() {
         Command::Decode(a) => cmd::decode::run(a),
         Command::Replay(a) => cmd::replay::run(a),
         Command::Georef(a) => cmd::georef::run(a),
+        Command::Live(a) => cmd::live::run(a),
         Command::Detect(a) => cmd::detect::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Eval(a) => cmd::eval::run(a),

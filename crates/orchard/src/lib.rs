@@ -14,6 +14,7 @@
 
 pub mod capture;
 pub mod error;
+pub mod live;
 pub mod manifest;
 pub mod outputs;
 pub mod run;

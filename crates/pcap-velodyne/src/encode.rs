@@ -252,6 +252,17 @@ impl<W: Write> PcapWriter<W> {
         self.w.write_all(f)
     }
 
+    /// Flushes the records written so far (a spool that grows while packets arrive: a reader
+    /// of the file then sees every whole record).
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.w.flush()
+    }
+
+    /// The underlying writer.
+    pub fn get_ref(&self) -> &W {
+        &self.w
+    }
+
     /// Flushes and returns the writer.
     pub fn finish(mut self) -> std::io::Result<W> {
         self.w.flush()?;

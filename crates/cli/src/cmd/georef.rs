@@ -35,6 +35,27 @@ pub struct Args {
     /// GNSS track (GRAP TXT, NMEA, CSV, NavSatFix MCAP): one, or one per --lidar.
     #[arg(long, required = true, value_name = "FILE")]
     gnss: Vec<PathBuf>,
+    #[command(flatten)]
+    flags: GeorefFlags,
+    /// Cut the row into trees: `auto` (trunks) or a boundaries file (s, or E N, per line).
+    #[arg(long, value_name = "auto|FILE")]
+    split_trees: Option<String>,
+    /// Output cloud (.las carries the UTM CRS; .laz .ply .mat .txt .csv .npy). With
+    /// --split-trees, trees go beside it as Tree##_<stem>.<ext>.
+    #[arg(short, long, value_name = "OUT")]
+    output: PathBuf,
+    /// Write a header row (and a `# fruitcloud` metadata comment) in .txt/.xyz output too
+    /// (`[convert] txt_header = true`); .csv output always has a header row.
+    #[arg(long)]
+    header: bool,
+    #[command(flatten)]
+    common: Common,
+}
+
+/// The georeferencing flags, shared by `fruitcloud georef` and `fruitcloud live` (each over
+/// `[georef]` of `--config`).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct GeorefFlags {
     /// GNSS format: auto, grap-txt, nmea, csv, navsatfix.
     #[arg(long, value_name = "FMT")]
     gnss_format: Option<String>,
@@ -62,19 +83,54 @@ pub struct Args {
     /// Seconds added to the LiDAR times to look up the track.
     #[arg(long, value_name = "S", allow_hyphen_values = true)]
     time_offset: Option<f64>,
-    /// Cut the row into trees: `auto` (trunks) or a boundaries file (s, or E N, per line).
-    #[arg(long, value_name = "auto|FILE")]
-    split_trees: Option<String>,
-    /// Output cloud (.las carries the UTM CRS; .laz .ply .mat .txt .csv .npy). With
-    /// --split-trees, trees go beside it as Tree##_<stem>.<ext>.
-    #[arg(short, long, value_name = "OUT")]
-    output: PathBuf,
-    /// Write a header row (and a `# fruitcloud` metadata comment) in .txt/.xyz output too
-    /// (`[convert] txt_header = true`); .csv output always has a header row.
-    #[arg(long)]
-    header: bool,
-    #[command(flatten)]
-    common: Common,
+}
+
+impl GeorefFlags {
+    /// `[georef]` of `--config` with these flags laid over it, validated.
+    pub fn config(&self, common: &Common) -> Result<GeorefConfig> {
+        let mut cfg: GeorefConfig = common.section("georef")?;
+        if let Some(p) = &self.preset {
+            cfg.apply_preset(p)?;
+        }
+        if let Some(f) = &self.gnss_format {
+            cfg.gnss.format = GnssFormat::from_name(f).with_context(|| {
+                format!("--gnss-format {f:?}: expected auto, grap-txt, nmea, csv or navsatfix")
+            })?;
+        }
+        if let Some(t) = &self.gnss_topic {
+            cfg.gnss.topic = t.clone();
+        }
+        if let Some(z) = &self.utm_zone {
+            cfg.gnss.utm_zone = Some(z.clone());
+        }
+        if let Some(l) = &self.lever_arm {
+            cfg.lever_arm_m = georef::mount::parse_lever_arm(l).with_context(|| {
+                format!("--lever-arm {l:?}: expected x,y,z in metres, h1, h2 or grap-mtls")
+            })?;
+        }
+        if let Some(n) = self.smooth {
+            cfg.smooth = n;
+        }
+        if let Some(i) = &self.interpolation {
+            cfg.interpolation = if i == "chunk" {
+                Interpolation::Chunk
+            } else {
+                Interpolation::Point
+            };
+        }
+        if let Some(o) = &self.orientation {
+            cfg.orientation = if o == "segment" {
+                Orientation::Segment
+            } else {
+                Orientation::Constant
+            };
+        }
+        if let Some(t) = self.time_offset {
+            cfg.time_offset_s = t;
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
 }
 
 fn is_capture(p: &Path) -> bool {
@@ -159,55 +215,10 @@ impl BlockSource for CloudFileSource {
     }
 }
 
-fn config(args: &Args) -> Result<GeorefConfig> {
-    let mut cfg: GeorefConfig = args.common.section("georef")?;
-    if let Some(p) = &args.preset {
-        cfg.apply_preset(p)?;
-    }
-    if let Some(f) = &args.gnss_format {
-        cfg.gnss.format = GnssFormat::from_name(f).with_context(|| {
-            format!("--gnss-format {f:?}: expected auto, grap-txt, nmea, csv or navsatfix")
-        })?;
-    }
-    if let Some(t) = &args.gnss_topic {
-        cfg.gnss.topic = t.clone();
-    }
-    if let Some(z) = &args.utm_zone {
-        cfg.gnss.utm_zone = Some(z.clone());
-    }
-    if let Some(l) = &args.lever_arm {
-        cfg.lever_arm_m = georef::mount::parse_lever_arm(l).with_context(|| {
-            format!("--lever-arm {l:?}: expected x,y,z in metres, h1, h2 or grap-mtls")
-        })?;
-    }
-    if let Some(n) = args.smooth {
-        cfg.smooth = n;
-    }
-    if let Some(i) = &args.interpolation {
-        cfg.interpolation = if i == "chunk" {
-            Interpolation::Chunk
-        } else {
-            Interpolation::Point
-        };
-    }
-    if let Some(o) = &args.orientation {
-        cfg.orientation = if o == "segment" {
-            Orientation::Segment
-        } else {
-            Orientation::Constant
-        };
-    }
-    if let Some(t) = args.time_offset {
-        cfg.time_offset_s = t;
-    }
-    cfg.validate()?;
-    Ok(cfg)
-}
-
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     args.common.init()?;
-    let cfg = config(&args)?;
+    let cfg = args.flags.config(&args.common)?;
     if args.gnss.len() != 1 && args.gnss.len() != args.lidar.len() {
         bail!(
             "give one --gnss for all passes or one per --lidar ({} --lidar, {} --gnss)",

@@ -9,6 +9,7 @@ pub mod detect;
 pub mod eval;
 pub mod georef;
 pub mod listen;
+pub mod live;
 pub mod orchard;
 pub mod params;
 pub mod project;

@@ -27,6 +27,7 @@ pub fn run(args: Args) -> Result<()> {
         "listen",
         &pcap_velodyne::udp::ListenConfig::default(),
     )?;
+    section(&mut t, "live", &orchard::live::LiveConfig::default())?;
     section(&mut t, "georef", &georef::GeorefConfig::default())?;
     section(&mut t, "report", &report::ReportOptions::default())?;
     section(&mut t, "demo", &report::demo::DemoConfig::default())?;

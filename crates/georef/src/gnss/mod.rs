@@ -8,6 +8,7 @@
 pub mod csv;
 pub mod grap_txt;
 pub mod navsatfix;
+pub mod live;
 pub mod nmea;
 
 use crate::error::{Error, Result};
