@@ -65,7 +65,9 @@ fn sim() -> &'static Path {
         let out = dir.join("S");
         ok(
             bin()
-                .args(["simulate", "--trees", "2", "--seed", "5", "--passes", "h1-e"])
+                .args([
+                    "simulate", "--trees", "2", "--seed", "5", "--passes", "h1-e",
+                ])
                 .args(["--config", p(&cfg), "--out", p(&out)])
                 .output()
                 .unwrap(),
@@ -86,8 +88,22 @@ struct Live {
 
 fn start_live(gnss: &str, out: &Path, extra: &[&str]) -> Live {
     let mut child = bin()
-        .args(["live", "--lidar", "127.0.0.1:0", "--position-listen", "127.0.0.1:0"])
-        .args(["--gnss", gnss, "--idle-timeout", "1.5", "--json", "-o", p(out)])
+        .args([
+            "live",
+            "--lidar",
+            "127.0.0.1:0",
+            "--position-listen",
+            "127.0.0.1:0",
+        ])
+        .args([
+            "--gnss",
+            gnss,
+            "--idle-timeout",
+            "1.5",
+            "--json",
+            "-o",
+            p(out),
+        ])
         .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -130,7 +146,10 @@ fn parse_stdout(out: &[u8]) -> (Vec<serde_json::Value>, serde_json::Value) {
             rest.push('\n');
         }
     }
-    (trees, serde_json::from_str(&rest).expect("the summary object"))
+    (
+        trees,
+        serde_json::from_str(&rest).expect("the summary object"),
+    )
 }
 
 fn replay(live: &Live, speed: &str, gnss_to: Option<&str>) -> serde_json::Value {
@@ -210,12 +229,20 @@ fn same_outputs(live: &Path, off: &Path) {
 fn simulated_pass_over_udp_gives_the_offline_outputs_and_a_line_per_tree() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let live = start_live("udp://127.0.0.1:0", &out, &["--lever-arm", "h1", "--split-trees", "auto"]);
+    let live = start_live(
+        "udp://127.0.0.1:0",
+        &out,
+        &["--lever-arm", "h1", "--split-trees", "auto"],
+    );
     let rep = replay(&live, "4", Some(&live.gnss.clone()));
     let (trees, s, err) = finish(live);
 
     // Identical to offline on the spooled packets, and on the original capture.
-    offline(&out.join("capture.pcap"), &out.join("gnss.nmea"), &dir.path().join("off"));
+    offline(
+        &out.join("capture.pcap"),
+        &out.join("gnss.nmea"),
+        &dir.path().join("off"),
+    );
     same_outputs(&out, &dir.path().join("off"));
     offline(
         &sim().join("lidar/h1-e.pcap"),
@@ -230,7 +257,10 @@ fn simulated_pass_over_udp_gives_the_offline_outputs_and_a_line_per_tree() {
     for k in ["lost", "duplicated", "reordered", "corrupt"] {
         assert_eq!(d[k], 0, "data {k}: {d}");
     }
-    assert_eq!(s["packets"]["position"]["packets"], rep["position"]["packets"]);
+    assert_eq!(
+        s["packets"]["position"]["packets"],
+        rep["position"]["packets"]
+    );
     assert_eq!(s["packets"]["position"]["corrupt"], 0);
     assert_eq!(s["nmea_sentences"], rep["gnss"]["packets"], "{s}");
     assert_eq!(s["nmea"]["rejected"], 0);
@@ -290,10 +320,18 @@ fn nmea_over_tcp_and_a_track_file_give_the_same_cloud() {
 
     // A track file: used as it is, the same cloud as over TCP (same packets, same track).
     let out2 = dir.path().join("file");
-    let live = start_live(p(&sim().join("gnss/h1-e.nmea")), &out2, &["--lever-arm", "h1"]);
+    let live = start_live(
+        p(&sim().join("gnss/h1-e.nmea")),
+        &out2,
+        &["--lever-arm", "h1"],
+    );
     replay(&live, "max", None);
     let (_, s2, err) = finish(live);
-    assert_eq!(s2["outputs"]["gnss"], p(&sim().join("gnss/h1-e.nmea")), "{err}");
+    assert_eq!(
+        s2["outputs"]["gnss"],
+        p(&sim().join("gnss/h1-e.nmea")),
+        "{err}"
+    );
     same(&out.join("cloud.las"), &out2.join("cloud.las"));
     same(&out.join("detections.json"), &out2.join("detections.json"));
 }

@@ -24,8 +24,11 @@
 //! Trees are cut along it by the boundaries of `--split-trees FILE`, or (`auto`, and without
 //! `--split-trees`) by [`OnlineTrunks`]: the trunk-peak rule of [`georef::split`] on an
 //! along-row profile of the trunk band built as points arrive, a peak being final once the
-//! platform is `min_tree_spacing_m + pass_margin_m` past it. When the platform (the antenna at
-//! the latest posed time) is `pass_margin_m` past a tree's far boundary, that tree's points (only
+//! platform is `min_tree_spacing_m` + the pass margin past it. The pass margin is the scanner's
+//! along-row reach — the farthest behind the antenna a held point has been seen so far (the
+//! VLP-16's ±15° fan: ~0.7 m at the simulated 2.4 m from the row) — plus `pass_margin_m`
+//! (0.05 m). When the platform (the antenna at the latest posed time) is the pass margin past a
+//! tree's far boundary, no more points of that tree are expected: its points (only
 //! those at or above the loosest reflectance threshold are held) go through
 //! [`cluster::pipeline::detect_with_histogram`] with the reflectance histogram so far, one
 //! [`TreeLine`] is reported and the points are freed. Points that arrive for a tree already
@@ -73,7 +76,9 @@ const Z_RANGE_M: f64 = 20.0;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LiveConfig {
-    /// How far past a tree's far boundary the platform must be before its line [m].
+    /// How far past a tree's far boundary, beyond the farthest any held point has been seen
+    /// behind the antenna so far (the scanner's along-row reach), the platform must be before the
+    /// tree's line [m].
     pub pass_margin_m: f64,
     /// Seconds of GNSS track kept for the online poses.
     pub track_window_s: f64,
@@ -89,7 +94,7 @@ pub struct LiveConfig {
 impl Default for LiveConfig {
     fn default() -> Self {
         LiveConfig {
-            pass_margin_m: 1.0,
+            pass_margin_m: 0.05,
             track_window_s: 600.0,
             axis_baseline_m: 2.0,
             flush_interval_s: 0.2,
@@ -242,6 +247,8 @@ pub struct LiveSummary {
     pub points_dropped: u64,
     /// Most points held at once for trees not yet passed.
     pub points_held_max: u64,
+    /// The scanner's along-row reach behind the antenna seen (the pass margin's base) [m].
+    pub reach_m: f64,
     /// The receiver's report (buffers, queue, stop reason).
     pub listen: ListenReport,
     /// The final georeference's summary.
@@ -562,7 +569,9 @@ struct Online {
     origin: Option<[f64; 3]>,
     start_pos: Option<[f64; 3]>,
     axis: Option<RowAxis>,
-    unassigned: Vec<(PointCloud, f64)>,
+    unassigned: Vec<(PointCloud, f64, Option<[f64; 3]>)>,
+    /// Farthest behind the antenna a held point was seen so far [m].
+    reach: f64,
     held: Vec<Held>,
     held_points: u64,
     held_max: u64,
@@ -597,6 +606,7 @@ impl Online {
             start_pos: None,
             axis: None,
             unassigned: Vec::new(),
+            reach: 0.0,
             held: Vec::new(),
             held_points: 0,
             held_max: 0,
@@ -696,7 +706,8 @@ impl Online {
                         out.set_origin(origin);
                         self.posed += out.len() as u64;
                         posed_to = Some(hi.min(usable_end - off));
-                        self.posed_block(out, rx)?;
+                        let at = g.track().position_at(hi.min(usable_end - off) + off, 0.0);
+                        self.posed_block(out, rx, at);
                     }
                     if let Some(t) = posed_to {
                         if let Some(p) = g.track().position_at(t + off, 0.0) {
@@ -758,29 +769,30 @@ impl Online {
             Cut::Auto(t @ None) => *t = Some(OnlineTrunks::new(&self.georef.split, origin[2])),
             _ => {}
         }
-        for (c, rx) in std::mem::take(&mut self.unassigned) {
-            self.assign(c, rx);
+        for (c, rx, at) in std::mem::take(&mut self.unassigned) {
+            self.assign(c, rx, at);
         }
         Ok(())
     }
 
     /// A posed block: counted into the histogram, held (the points at or above the loosest
     /// threshold) until its trees are passed.
-    fn posed_block(&mut self, out: PointCloud, received: f64) -> Result<()> {
+    fn posed_block(&mut self, out: PointCloud, received: f64, at: Option<[f64; 3]>) {
         if out.is_empty() {
-            return Ok(());
+            return;
         }
         if self.axis.is_none() {
-            self.unassigned.push((out, received));
-            return Ok(());
+            self.unassigned.push((out, received, at));
+            return;
         }
-        self.assign(out, received);
-        Ok(())
+        self.assign(out, received, at);
     }
 
-    fn assign(&mut self, out: PointCloud, received: f64) {
+    /// `at`: the antenna when the block's last point was taken.
+    fn assign(&mut self, out: PointCloud, received: f64, at: Option<[f64; 3]>) {
         let axis = self.axis.expect("fixed");
         let s = axis.s_of(&out);
+        let ps = at.map(|p| axis.s(p[0], p[1]));
         if let Cut::Auto(Some(t)) = &mut self.cut {
             let z: Vec<f64> = out
                 .xyz
@@ -797,6 +809,13 @@ impl Online {
         let refl = out.reflectance.clone().unwrap_or_default();
         self.hist.add(&refl);
         let mask = reflectance_mask(&refl, &self.detect.reflectance.floor());
+        if let Some(ps) = ps {
+            for (&k, &si) in mask.iter().zip(&s) {
+                if k {
+                    self.reach = self.reach.max(ps - si);
+                }
+            }
+        }
         let mut keep = mask;
         if let Some(d) = self.done_to {
             for (k, &si) in keep.iter_mut().zip(&s) {
@@ -823,7 +842,7 @@ impl Online {
 
     /// The boundaries final so far (all of them at the end).
     fn boundaries(&mut self, end: bool) -> Vec<f64> {
-        let margin = self.live.pass_margin_m;
+        let margin = self.reach + self.live.pass_margin_m;
         let ps = self.platform_s;
         match &mut self.cut {
             Cut::File(_, Some(b)) => b.clone(),
@@ -848,7 +867,7 @@ impl Online {
 
     fn report_passed(&mut self, end: bool, on: &mut dyn FnMut(Event)) -> Result<()> {
         let b = self.boundaries(end);
-        let margin = self.live.pass_margin_m;
+        let margin = self.reach + self.live.pass_margin_m;
         for i in 0..b.len().saturating_sub(1) {
             let (lo, hi) = (b[i], b[i + 1]);
             if self.done_to.is_some_and(|d| hi <= d + 1e-9) {
@@ -1160,6 +1179,7 @@ pub fn run(
         points_posed: online.posed,
         points_dropped: online.dropped,
         points_held_max: online.held_max,
+        reach_m: online.reach,
         listen: report,
         georef,
         cloud_points: georef_report.output_points,

@@ -107,30 +107,11 @@ pub fn run(args: Args) -> Result<()> {
     let json = args.common.json;
     let idle = opts.listen.idle_timeout_s;
     let sp = spinner("live");
-    let summary = orchard::live::run(&opts, stop, &mut |e: Event| sp.suspend(|| match e {
-        Event::Listening {
-            lidar,
-            position,
-            gnss,
-        } => say!(
-            "listening on {lidar} (data){}{}; stops {idle} s after the last packet, or on Ctrl-C",
-            position.map_or(String::new(), |a| format!(" and {a} (position)")),
-            gnss.map_or(String::new(), |a| format!(", NMEA on {a}"))
-        ),
-        Event::Tree(t) => {
-            say!(
-                "tree {}: {} detections (total {})",
-                t.tree,
-                t.detections,
-                t.total
-            );
-            if json && let Ok(s) = serde_json::to_string(t) {
-                println!("{s}");
-            }
-        }
-        Event::Stopped(by) => say!("stopped by {by}; writing the outputs"),
+    let summary = orchard::live::run(&opts, stop, &mut |e: Event| match e {
+        // set_message takes the bar's lock, which suspend holds: not inside it.
         Event::Progress(m) => sp.set_message(m.to_string()),
-    }))?;
+        e => sp.suspend(|| print_event(&e, json, idle)),
+    })?;
     sp.finish_and_clear();
     for w in &summary.warnings {
         say!("warning: {w}");
@@ -160,4 +141,32 @@ pub fn run(args: Args) -> Result<()> {
         summary.nmea_sentences
     );
     args.common.emit(&summary)
+}
+
+/// The human line of an event (stderr) and, with `--json`, the JSON line of a tree (stdout).
+fn print_event(e: &Event, json: bool, idle: f64) {
+    match e {
+        Event::Listening {
+            lidar,
+            position,
+            gnss,
+        } => say!(
+            "listening on {lidar} (data){}{}; stops {idle} s after the last packet, or on Ctrl-C",
+            position.map_or(String::new(), |a| format!(" and {a} (position)")),
+            gnss.map_or(String::new(), |a| format!(", NMEA on {a}"))
+        ),
+        Event::Tree(t) => {
+            say!(
+                "tree {}: {} detections (total {})",
+                t.tree,
+                t.detections,
+                t.total
+            );
+            if json && let Ok(s) = serde_json::to_string(t) {
+                println!("{s}");
+            }
+        }
+        Event::Stopped(by) => say!("stopped by {by}; writing the outputs"),
+        Event::Progress(m) => say!("{m}"),
+    }
 }
