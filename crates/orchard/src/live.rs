@@ -48,7 +48,7 @@ use cluster::pipeline::DetectConfig;
 use georef::gnss::live::{NmeaCounts, NmeaInput, NmeaReceiver, OnlineCounts, OnlineNmea, Sentence};
 use georef::split::{RowAxis, SplitConfig, boundaries_around, read_boundaries};
 use georef::stream::BlockSource;
-use georef::{GeorefConfig, Georeferencer, Pass, StreamOptions, TreeSplit, Track, TrackReport};
+use georef::{GeorefConfig, Georeferencer, Pass, StreamOptions, Track, TrackReport, TreeSplit};
 use pcap_velodyne::container::{Captured, PacketFeed};
 use pcap_velodyne::encode::PcapWriter;
 use pcap_velodyne::udp::{ListenConfig, ListenReport, StreamCounts, UdpSource};
@@ -344,7 +344,10 @@ impl PacketFeed for SpoolFeed {
 }
 
 /// Flushes the spool and asks the OS to write it to disk.
-fn sync_spool(pcap: &mut PcapWriter<BufWriter<File>>, path: &Path) -> std::result::Result<(), String> {
+fn sync_spool(
+    pcap: &mut PcapWriter<BufWriter<File>>,
+    path: &Path,
+) -> std::result::Result<(), String> {
     pcap.flush()
         .and_then(|()| pcap.get_ref().get_ref().sync_data())
         .map_err(|e| format!("{}: {e}", path.display()))
@@ -355,7 +358,7 @@ enum TrackFeed {
     /// Sentences as they arrive.
     Online(Box<OnlineNmea>),
     /// A file, loaded once the first points date it.
-    File(PathBuf, Option<(Track, TrackReport)>),
+    File(PathBuf, Option<Box<(Track, TrackReport)>>),
 }
 
 /// The trunk rule of [`georef::split::auto_boundaries`] on a profile built as points arrive
@@ -648,10 +651,10 @@ impl Online {
             match &mut self.track {
                 TrackFeed::Online(o) => o.set_anchor(lo),
                 TrackFeed::File(p, t @ None) => {
-                    *t = Some(
+                    *t = Some(Box::new(
                         georef::load_track(p, &self.georef.gnss, lo)
                             .map_err(|e| step("gnss", e))?,
-                    );
+                    ));
                 }
                 TrackFeed::File(..) => {}
             }
@@ -672,7 +675,7 @@ impl Online {
     fn current_track(&self, name: &Path) -> Option<(Track, TrackReport)> {
         match &self.track {
             TrackFeed::Online(o) => o.track(name),
-            TrackFeed::File(_, t) => t.clone(),
+            TrackFeed::File(_, t) => t.as_deref().cloned(),
         }
     }
 
@@ -709,27 +712,25 @@ impl Online {
                         let at = g.track().position_at(hi.min(usable_end - off) + off, 0.0);
                         self.posed_block(out, rx, at);
                     }
-                    if let Some(t) = posed_to {
-                        if let Some(p) = g.track().position_at(t + off, 0.0) {
-                            let sp = *self.start_pos.get_or_insert(p);
-                            if self.axis.is_none()
-                                && ((p[0] - sp[0]).powi(2) + (p[1] - sp[1]).powi(2)).sqrt()
-                                    >= self.live.axis_baseline_m
-                            {
-                                self.fix_axis(origin, g.attitude().bearing_deg())?;
-                            }
-                            if let Some(a) = &self.axis {
-                                self.platform_s = self.platform_s.max(a.s(p[0], p[1]));
-                            }
+                    if let Some(t) = posed_to
+                        && let Some(p) = g.track().position_at(t + off, 0.0)
+                    {
+                        let sp = *self.start_pos.get_or_insert(p);
+                        if self.axis.is_none()
+                            && ((p[0] - sp[0]).powi(2) + (p[1] - sp[1]).powi(2)).sqrt()
+                                >= self.live.axis_baseline_m
+                        {
+                            self.fix_axis(origin, g.attitude().bearing_deg())?;
+                        }
+                        if let Some(a) = &self.axis {
+                            self.platform_s = self.platform_s.max(a.s(p[0], p[1]));
                         }
                     }
                 }
                 Err(georef::Error::NoOverlap { .. }) => {
                     // The track has not reached the points yet, or never will: points before
                     // its start are dropped (as offline) once it has passed them.
-                    let first_fix = self
-                        .current_track(Path::new(""))
-                        .map(|(t, _)| t.t[0] - off);
+                    let first_fix = self.current_track(Path::new("")).map(|(t, _)| t.t[0] - off);
                     while let Some(&(_, hi, _)) = self.pending.front() {
                         if first_fix.is_some_and(|f| hi < f) || end {
                             self.pending.pop_front();
@@ -1244,7 +1245,8 @@ pub fn detect_cloud(cloud: &Path, cfg: &DetectConfig, output: &Path) -> Result<u
         |_| {},
     )
     .map_err(|e| step("detect", e))?;
-    let out = cluster::stream::detect_prefiltered(&pre, cfg, None).map_err(|e| step("detect", e))?;
+    let out =
+        cluster::stream::detect_prefiltered(&pre, cfg, None).map_err(|e| step("detect", e))?;
     pointcloud::detection::write_json(output, &out.detections)?;
     Ok(out.detections.len())
 }

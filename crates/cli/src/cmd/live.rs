@@ -166,7 +166,26 @@ fn print_event(e: &Event, json: bool, idle: f64) {
                 println!("{s}");
             }
         }
-        Event::Stopped(by) => say!("stopped by {by}; writing the outputs"),
+        Event::Stopped(by) => say!(
+            "stopped by {by}; writing the outputs{}",
+            peak_rss_mb().map_or(String::new(), |m| format!(
+                " (peak memory while receiving: {m:.1} MB)"
+            ))
+        ),
         Event::Progress(m) => say!("{m}"),
     }
+}
+
+/// The process's peak resident memory so far [MB] (Linux `VmHWM`; `None` elsewhere).
+fn peak_rss_mb() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = s
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
 }

@@ -61,9 +61,7 @@ impl NmeaInput {
             a.to_socket_addrs()
                 .ok()
                 .and_then(|mut it| it.next())
-                .ok_or_else(|| {
-                    Error::Config(format!("{s:?}: expected HOST:PORT after the scheme"))
-                })
+                .ok_or_else(|| Error::Config(format!("{s:?}: expected HOST:PORT after the scheme")))
         };
         if let Some(a) = s.strip_prefix("udp://") {
             Ok(NmeaInput::Udp(addr(a)?))
@@ -302,7 +300,12 @@ impl Drop for NmeaReceiver {
     }
 }
 
-fn read_tcp(stream: TcpStream, tx: SyncSender<Sentence>, halt: Arc<AtomicBool>, shared: Arc<Shared>) {
+fn read_tcp(
+    stream: TcpStream,
+    tx: SyncSender<Sentence>,
+    halt: Arc<AtomicBool>,
+    shared: Arc<Shared>,
+) {
     if stream.set_nonblocking(false).is_err() || stream.set_read_timeout(Some(POLL)).is_err() {
         return;
     }
@@ -636,7 +639,10 @@ mod tests {
         let s = sentences();
         assert_eq!(accept_line(s[0].as_bytes()).as_deref(), Some(s[0].as_str()));
         let with_prefix = format!("12:00:00 {}\r", s[0]);
-        assert_eq!(accept_line(with_prefix.as_bytes()).as_deref(), Some(s[0].as_str()));
+        assert_eq!(
+            accept_line(with_prefix.as_bytes()).as_deref(),
+            Some(s[0].as_str())
+        );
         let mut bad = s[0].clone();
         bad.replace_range(7..8, "9");
         assert!(accept_line(bad.as_bytes()).is_none());

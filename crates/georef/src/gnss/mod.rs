@@ -7,8 +7,8 @@
 
 pub mod csv;
 pub mod grap_txt;
-pub mod navsatfix;
 pub mod live;
+pub mod navsatfix;
 pub mod nmea;
 
 use crate::error::{Error, Result};
