@@ -7,6 +7,7 @@
 
 pub mod csv;
 pub mod grap_txt;
+pub mod live;
 pub mod navsatfix;
 pub mod nmea;
 
