@@ -234,8 +234,11 @@ impl ProjectConfig {
             unify_max_distance_m: 0.05,
             join_radius_m: 0.06,
             // A 100 mm fruit's rim beyond the 6 cm radius: 1-2 % of its points (py/tests
-            // test_project); a merged neighbour: tens of percent.
-            join_min_share: 0.2,
+            // test_project: 6 detections of 2 spheres without it). On five suite scenes
+            // (transfer.sh base_s1/s2, seg_clean, seg_heavy, spacing044) the mean F1 is 0.855 at
+            // 0, 0.854 at 0.05 and 0.850 at 0.2 (seg_heavy's half-hidden merged neighbours: 0.845,
+            // 0.837, 0.820).
+            join_min_share: 0.05,
             min_view_share: 0.1,
             ..ProjectConfig::paper()
         }
