@@ -7,6 +7,9 @@
 //! (`cluster::yield_model`) and its files ([`outputs`]: `trees.csv`, `orchard.json`, the
 //! GeoPackage, GeoJSON and the HTML map). Steps are resumable: [`steps`] files each step's
 //! outputs under a key of its inputs' contents, configuration and the fruitcloud version.
+//! A run is independent jobs, one per row ([`plan`] → [`run_job`] → [`finish`], which is all
+//! [`run()`] does), so `python -m fruitcloud.distributed orchard` runs the same code as Dask
+//! tasks and writes the same bytes.
 //! [`simulate`] writes a simulated orchard and its manifest.
 #![deny(missing_docs)]
 // `!(x > lo)` is meant: NaN fails every test and is rejected.
@@ -22,4 +25,4 @@ pub mod steps;
 
 pub use error::{Error, Result};
 pub use manifest::{Manifest, ManifestDefaults, load};
-pub use run::{Event, OrchardSummary, RunOptions, run};
+pub use run::{Event, Job, JobRecord, OrchardSummary, RunOptions, finish, plan, run, run_job};

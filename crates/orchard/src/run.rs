@@ -18,6 +18,13 @@
 //!
 //! Every step is resumable ([`crate::steps`]). The outputs do not depend on the thread count:
 //! each row's steps are deterministic and the orchard step reads the rows in manifest order.
+//!
+//! The rows are independent [`Job`]s: [`run()`] is [`plan`] (one job per row), [`run_job`] for
+//! every job (rows in parallel) and [`finish`] (the orchard step and the files in `OUT/`). The
+//! Dask runner (`python -m fruitcloud.distributed orchard`) calls the same three through the
+//! Python bindings, one Dask task per job, so its files are the CLI's, byte for byte. The files
+//! in `OUT/` and the step folders carry no time; only `run.json` does (`seconds` of every step
+//! and of the run), beside the `reused` flags of this run.
 
 use crate::capture::CaptureSource;
 use crate::error::{Error, Result};
@@ -63,7 +70,7 @@ pub struct RunOptions<'a> {
 }
 
 /// One step of a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
     /// Row id, or `_orchard`.
     pub row: String,
@@ -476,16 +483,165 @@ fn run_row(m: &Manifest, row: &Row, store: &Store, opts: &RunOptions<'_>) -> Res
     })
 }
 
-/// Runs the orchard of `m` into `out_dir` (see the module docs).
+/// One independent unit of a run: a row's steps ([`ROW_STEPS`]) through the step cache. Jobs
+/// share nothing but the output folder, so they may run in any order, in threads or in
+/// processes on other hosts (the folder on a shared filesystem): [`plan`] → [`run_job`] for
+/// each → [`finish`] is what [`run()`] does, and what `python -m fruitcloud.distributed`
+/// does with one Dask task per job.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Job {
+    /// The row id (`[[row]] id` of the manifest).
+    pub row: String,
+    /// The steps the job runs, in order (georef, then detect and canopy).
+    pub steps: Vec<String>,
+}
+
+/// What a job did: its row's steps, with their keys ([`finish`] reads the step folders of
+/// these keys).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobRecord {
+    /// The row id.
+    pub row: String,
+    /// The row's steps, in [`ROW_STEPS`] order.
+    pub steps: Vec<StepRecord>,
+}
+
+/// The jobs of a run of `m`: one per row, in manifest order.
+pub fn plan(m: &Manifest) -> Vec<Job> {
+    m.rows
+        .iter()
+        .map(|r| Job {
+            row: r.id.clone(),
+            steps: ROW_STEPS.iter().map(|s| s.to_string()).collect(),
+        })
+        .collect()
+}
+
+fn job_row<'m>(m: &'m Manifest, row: &str) -> Result<&'m Row> {
+    m.rows.iter().find(|r| r.id == row).ok_or_else(|| {
+        Error::Parameter(format!(
+            "{}: no row {row:?} in the manifest (its rows: {})",
+            m.path.display(),
+            m.rows
+                .iter()
+                .map(|r| r.id.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    })
+}
+
+/// Runs one job of [`plan`] into `out_dir` (created): its row's steps, each reused when a
+/// complete folder of its key is there (unless `opts.force`).
+pub fn run_job(
+    m: &Manifest,
+    out_dir: &Path,
+    job: &Job,
+    opts: &RunOptions<'_>,
+) -> Result<JobRecord> {
+    let want: Vec<String> = ROW_STEPS.iter().map(|s| s.to_string()).collect();
+    if job.steps != want {
+        return Err(Error::Parameter(format!(
+            "job of row {:?}: steps {:?}, but a row job runs {want:?}",
+            job.row, job.steps
+        )));
+    }
+    let row = job_row(m, &job.row)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
+    let s = run_row(m, row, &Store::new(out_dir), opts)?;
+    let record = |name: &str, d: &StepDone| StepRecord {
+        row: row.id.clone(),
+        step: name.into(),
+        key: d.key.clone(),
+        reused: d.reused,
+        seconds: d.seconds,
+    };
+    Ok(JobRecord {
+        row: row.id.clone(),
+        steps: vec![
+            record("georef", &s.georef),
+            record("detect", &s.detect),
+            record("canopy", &s.canopy),
+        ],
+    })
+}
+
+/// The row's steps of `records` as found in the output folder: every row of `m` needs one
+/// record, and each of its steps a complete folder of the record's key.
+fn row_steps(m: &Manifest, store: &Store, records: &[JobRecord]) -> Result<Vec<RowSteps>> {
+    m.rows
+        .iter()
+        .map(|r| -> Result<RowSteps> {
+            let mut found = records.iter().filter(|j| j.row == r.id);
+            let (Some(j), None) = (found.next(), found.next()) else {
+                return Err(Error::Parameter(format!(
+                    "row {:?} of {}: needs exactly one job record, got {} (run every job of the \
+                     plan, once, before finishing)",
+                    r.id,
+                    m.path.display(),
+                    records.iter().filter(|j| j.row == r.id).count()
+                )));
+            };
+            let step = |name: &str| -> Result<StepDone> {
+                let s = j.steps.iter().find(|s| s.step == name).ok_or_else(|| {
+                    Error::Parameter(format!(
+                        "the job record of row {:?} has no {name} step",
+                        r.id
+                    ))
+                })?;
+                let dir = store.dir(&r.id, name);
+                if !Store::complete(&dir, &s.key) {
+                    return Err(Error::Step {
+                        row: r.id.clone(),
+                        step: name.into(),
+                        message: format!(
+                            "{} holds no complete step of key {} (did the job write to another \
+                             folder? every worker must see the output folder at the same path)",
+                            dir.display(),
+                            s.key
+                        ),
+                    });
+                }
+                Ok(StepDone {
+                    dir,
+                    key: s.key.clone(),
+                    reused: s.reused,
+                    seconds: s.seconds,
+                })
+            };
+            Ok(RowSteps {
+                georef: step("georef")?,
+                detect: step("detect")?,
+                canopy: step("canopy")?,
+            })
+        })
+        .collect()
+}
+
+/// Runs the orchard of `m` into `out_dir` (see the module docs): [`plan`], every job
+/// ([`run_job`], rows in parallel), [`finish`].
 pub fn run(m: &Manifest, out_dir: &Path, opts: &RunOptions<'_>) -> Result<OrchardSummary> {
     let t0 = Instant::now();
+    let records: Vec<JobRecord> = plan(m)
+        .par_iter()
+        .map(|j| run_job(m, out_dir, j, opts))
+        .collect::<Result<_>>()?;
+    finish(m, out_dir, &records, opts, t0)
+}
+
+/// The orchard step over the rows' steps of `records` (one [`JobRecord`] per row, any order),
+/// then the orchard's files in `out_dir` and `run.json` (whose `seconds` count from `started`).
+pub fn finish(
+    m: &Manifest,
+    out_dir: &Path,
+    records: &[JobRecord],
+    opts: &RunOptions<'_>,
+    started: Instant,
+) -> Result<OrchardSummary> {
+    let t0 = started;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let store = Store::new(out_dir);
-    let rows: Vec<RowSteps> = m
-        .rows
-        .par_iter()
-        .map(|r| run_row(m, r, &store, opts))
-        .collect::<Result<_>>()?;
+    let rows = row_steps(m, &store, records)?;
 
     // The orchard step.
     let mut files = Vec::new();
