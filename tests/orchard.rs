@@ -2,8 +2,12 @@
 //! chain from a simulated orchard to its files, the GeoPackage read back by GDAL (pyogrio), the
 //! resumable steps (a rerun does no work, a deleted output or a killed step's leftovers rerun
 //! only what is needed, `--force` redoes all — always the same bytes, whatever the thread
-//! count), and the manifest's errors.
+//! count), a run SIGKILLed at several points and resumed (every file, step folders included,
+//! byte-identical to a clean run's), the orchard map of `report.html` in headless Chromium, and
+//! the manifest's errors.
 
+#[path = "browser/mod.rs"]
+mod browser;
 mod support;
 
 use std::path::{Path, PathBuf};
@@ -249,11 +253,24 @@ fn deleted_outputs_and_killed_steps_rerun_only_what_is_needed() {
     assert_same(&clean, &read_files(&b), "--threads 1 vs 2");
 
     // One output of a finished step deleted; a step killed while writing (its complete folder
-    // gone, a half-written temporary one left); a final file deleted.
+    // gone, a half-written temporary one left by a process that is gone); a final file deleted.
     std::fs::remove_file(a.join("steps/row_1/detect/fruit.json")).unwrap();
     std::fs::remove_dir_all(a.join("steps/row_2/canopy")).unwrap();
-    std::fs::create_dir_all(a.join("steps/row_2/.canopy.tmp")).unwrap();
-    std::fs::write(a.join("steps/row_2/.canopy.tmp/canopy.json"), b"[{\"poi").unwrap();
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+    let host: String = host
+        .trim()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    let leftover = a.join(format!("steps/row_2/.canopy.tmp-{host}-{}-0", i32::MAX));
+    std::fs::create_dir_all(&leftover).unwrap();
+    std::fs::write(leftover.join("canopy.json"), b"[{\"poi").unwrap();
     std::fs::remove_file(a.join("trees.geojson")).unwrap();
     let again = run_orchard(&o.join("orchard.toml"), &a, &[]);
     let ran: Vec<String> = again["steps"]
@@ -270,7 +287,9 @@ fn deleted_outputs_and_killed_steps_rerun_only_what_is_needed() {
         })
         .collect();
     assert_eq!(ran, ["row_1/detect", "row_2/canopy"], "{again:#}");
-    assert!(!a.join("steps/row_2/.canopy.tmp").exists());
+    if cfg!(target_os = "linux") {
+        assert!(!leftover.exists(), "the gone process's temporary folder");
+    }
     assert_same(&clean, &read_files(&a), "resumed");
 
     // A changed detection configuration reruns detect and the orchard step only.
@@ -349,5 +368,203 @@ fn bad_manifests_name_the_file_and_the_key() {
             1,
         ),
         &["trees", "nope.txt"],
+    );
+}
+
+/// Every file under `dir` (step folders included) with its bytes, but `run.json` (this run's
+/// times and reused flags), sorted by path.
+fn all_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<(String, Vec<u8>)>) {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                let rel = p.strip_prefix(root).unwrap().to_string_lossy().into_owned();
+                if rel != "run.json" {
+                    out.push((rel, std::fs::read(&p).unwrap()));
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out);
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+/// Complete step folders under `out/steps` (renamed in whole, so a visible one is complete).
+fn complete_steps(out: &Path) -> usize {
+    let Ok(groups) = std::fs::read_dir(out.join("steps")) else {
+        return 0;
+    };
+    groups
+        .flatten()
+        .filter_map(|g| std::fs::read_dir(g.path()).ok())
+        .flatten()
+        .flatten()
+        .filter(|s| {
+            !s.file_name().to_string_lossy().starts_with('.') && s.path().join("key").exists()
+        })
+        .count()
+}
+
+/// Starts `fruitcloud orchard manifest -o out`, SIGKILLs it once `when` says so; returns whether
+/// the kill landed (the run had not finished on its own).
+fn kill_orchard_when(
+    manifest: &Path,
+    out: &Path,
+    when: &dyn Fn(std::time::Duration) -> bool,
+) -> bool {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fruitcloud"))
+        .args([
+            "orchard",
+            manifest.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn fruitcloud");
+    let t0 = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            assert!(status.success(), "the run failed on its own: {status}");
+            return false;
+        }
+        if when(t0.elapsed()) {
+            child.kill().expect("SIGKILL");
+            return child.wait().unwrap().signal() == Some(9);
+        }
+        assert!(
+            t0.elapsed().as_secs() < 600,
+            "the run neither ended nor reached its kill point"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn a_run_killed_at_several_points_resumes_to_the_bytes_of_a_clean_run() {
+    let o = orchard_sim();
+    let manifest = o.join("orchard.toml");
+    let r = tempfile::tempdir().unwrap();
+    let (clean, killed) = (r.path().join("clean"), r.path().join("killed"));
+    let t0 = std::time::Instant::now();
+    run_orchard(&manifest, &clean, &[]);
+    let clean_time = t0.elapsed();
+    let want = all_files(&clean);
+    assert!(
+        want.iter()
+            .any(|(p, _)| p.starts_with("steps/row_2/detect/"))
+    );
+
+    // 1. As the first step's folder appears; 2. in the resumed run, as a second one appears
+    // (killed inside a later step); 3. in the next resumed run, after a seeded pseudo-random
+    // delay (5-60 % of a clean run).
+    assert!(
+        kill_orchard_when(&manifest, &killed, &|_| complete_steps(&killed) >= 1),
+        "the first kill came after the run ended"
+    );
+    let after_first = complete_steps(&killed);
+    assert!(after_first >= 1 && after_first < 7, "{after_first} steps");
+    assert!(
+        kill_orchard_when(&manifest, &killed, &|_| complete_steps(&killed)
+            > after_first),
+        "the second kill came after the run ended"
+    );
+    let mut x: u64 = 19;
+    x = x
+        .wrapping_mul(6_364_136_223_846_793_005)
+        .wrapping_add(1_442_695_040_888_963_407);
+    let frac = 0.05 + 0.55 * ((x >> 11) as f64 / (1u64 << 53) as f64);
+    let delay = clean_time.mul_f64(frac);
+    let landed = kill_orchard_when(&manifest, &killed, &|t| t >= delay);
+    eprintln!("third kill after {delay:?} ({frac:.2} of a clean run): landed {landed}");
+
+    // The rerun finishes what is missing, reuses what was done, and gives the clean bytes.
+    let done = complete_steps(&killed);
+    let s = run_orchard(&manifest, &killed, &[]);
+    assert_eq!(s["steps_reused"].as_u64().unwrap(), done as u64, "{s:#}");
+    assert_eq!(
+        s["steps_run"].as_u64().unwrap() + s["steps_reused"].as_u64().unwrap(),
+        7
+    );
+    let got = all_files(&killed);
+    let names = |v: &[(String, Vec<u8>)]| v.iter().map(|(p, _)| p.clone()).collect::<Vec<_>>();
+    assert_eq!(
+        names(&got),
+        names(&want),
+        "the same files (no leftover temporary folder)"
+    );
+    for ((name, a), (_, b)) in want.iter().zip(&got) {
+        assert!(a == b, "{name} differs from the clean run's");
+    }
+}
+
+#[test]
+fn the_orchard_map_of_report_html_in_headless_chromium() {
+    let Some(chromium) = browser::chromium() else {
+        return;
+    };
+    let o = orchard_sim();
+    let r = tempfile::tempdir().unwrap();
+    let out = r.path().join("R");
+    run_orchard(&o.join("orchard.toml"), &out, &[]);
+    let shot = r.path().join("report.png");
+    let run = browser::run_page(&chromium, &out.join("report.html"), &shot);
+    let errors = browser::console_errors(&run.log);
+    assert!(errors.is_empty(), "console errors:\n{}", errors.join("\n"));
+    let dom = &run.dom;
+
+    // One tree shape per tree and one dot per detection (the fruit layer's points), on each of
+    // the two maps (count and mass).
+    let csv = std::fs::read_to_string(out.join("trees.csv")).unwrap();
+    let trees: Vec<Vec<String>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let fruit: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("fruit.geojson")).unwrap()).unwrap();
+    let n_fruit = fruit["features"].as_array().unwrap().len();
+    assert!(
+        n_fruit > 10 && trees.len() == 2,
+        "{n_fruit} fruit, {} trees",
+        trees.len()
+    );
+    let maps = dom.matches("<svg class=\"orchard-map\"").count();
+    assert_eq!(maps, 2, "two maps (count, mass)");
+    assert_eq!(
+        dom.matches("<polygon class=\"tree\"").count(),
+        maps * trees.len()
+    );
+    assert_eq!(dom.matches("<circle ").count(), maps * n_fruit);
+
+    // Hover titles with each tree's values, as the CSV has them.
+    for t in &trees {
+        let (row, tree, det) = (&t[0], &t[1], &t[3]);
+        let head = format!("<title>row {row} · tree {tree}\ndetections {det}\n");
+        let at = dom
+            .find(&head)
+            .unwrap_or_else(|| panic!("no hover title {head:?}"));
+        let title = &dom[at + 7..at + dom[at..].find("</title>").unwrap()];
+        let mass: f64 = title
+            .lines()
+            .find_map(|l| l.strip_prefix("mass ")?.strip_suffix(" kg")?.parse().ok())
+            .unwrap_or_else(|| panic!("no mass in {title:?}"));
+        // The map shows the count-corrected mass where there is a yield model.
+        let csv_mass: f64 = if t[7].is_empty() { &t[6] } else { &t[7] }.parse().unwrap();
+        assert!(
+            (mass - csv_mass).abs() < 0.006,
+            "{title:?} vs CSV {csv_mass}"
+        );
+        assert!(mass > 0.2, "{title:?}");
+    }
+    assert!(
+        dom.contains(&format!(">{}</text>", trees[0][0])),
+        "row label"
     );
 }

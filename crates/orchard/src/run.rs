@@ -321,11 +321,21 @@ fn detect_step(m: &Manifest, row: &Row, georef_dir: &Path, dir: &Path) -> Result
         .collect();
     write_json(&dir.join("fruit.json"), &fruit)?;
     let mut summary = serde_json::to_value(&out.summary).unwrap_or_default();
-    if let Some(o) = summary.as_object_mut() {
-        // Wall times differ from run to run; the step's files should not.
-        o.remove("seconds");
-    }
+    // Wall times (the run's and every stage's) differ from run to run; the step's files do not.
+    drop_seconds(&mut summary);
     write_json(&dir.join("detect.json"), &summary)
+}
+
+/// Removes every `seconds` key of a JSON value, at any depth.
+fn drop_seconds(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(o) => {
+            o.remove("seconds");
+            o.values_mut().for_each(drop_seconds);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(drop_seconds),
+        _ => {}
+    }
 }
 
 /// The canopy step of a row.
@@ -1013,6 +1023,14 @@ pub fn step_dir(out_dir: &Path, row: &str, step: &str) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn drop_seconds_at_every_depth() {
+        let mut v =
+            serde_json::json!({"seconds": 1, "a": [{"seconds": 2, "n": 3}], "b": {"seconds": 4}});
+        drop_seconds(&mut v);
+        assert_eq!(v, serde_json::json!({"a": [{"n": 3}], "b": {}}));
+    }
 
     #[test]
     fn ring_area_of_a_unit_square() {
