@@ -982,6 +982,123 @@ fn simulate(
     to_json(&summary)
 }
 
+fn orchard_err(e: orchard::Error) -> PyErr {
+    match e {
+        orchard::Error::Io { ref source, .. } if source.kind() == std::io::ErrorKind::NotFound => {
+            PyFileNotFoundError::new_err(e.to_string())
+        }
+        orchard::Error::Io { .. } => PyIOError::new_err(e.to_string()),
+        orchard::Error::Cloud(c) => cloud_err(c),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+fn from_json_arg<T: serde::de::DeserializeOwned>(what: &str, json: &str) -> PyResult<T> {
+    serde_json::from_str(json).map_err(|e| PyValueError::new_err(format!("invalid {what}: {e}")))
+}
+
+/// orchard(manifest, out_dir, force=False, threads=None) -> summary_json
+///
+/// `fruitcloud orchard MANIFEST -o OUT` (`orchard::run`): every row's steps (resumable), the
+/// orchard step and the files in `out_dir`; returns the `--json` summary (also `run.json`).
+/// `threads` runs it on a pool of that many threads (the bytes never depend on it).
+#[pyfunction]
+#[pyo3(name = "orchard", signature = (manifest, out_dir, force=false, threads=None))]
+fn orchard_whole(
+    py: Python<'_>,
+    manifest: PathBuf,
+    out_dir: PathBuf,
+    force: bool,
+    threads: Option<usize>,
+) -> PyResult<String> {
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads must be at least 1"));
+    }
+    let summary = py.allow_threads(|| -> PyResult<orchard::OrchardSummary> {
+        let m = orchard::load(&manifest).map_err(orchard_err)?;
+        let opts = orchard::RunOptions {
+            force,
+            progress: None,
+        };
+        let go = || orchard::run(&m, &out_dir, &opts).map_err(orchard_err);
+        match threads {
+            None => go(),
+            Some(n) => rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .map_err(|e| PyValueError::new_err(format!("threads={n}: {e}")))?
+                .install(go),
+        }
+    })?;
+    to_json(&summary)
+}
+
+/// orchard_plan(manifest) -> jobs_json
+///
+/// The independent jobs of an orchard run (`orchard::plan`): one per row, `{"row", "steps"}`.
+#[pyfunction]
+fn orchard_plan(py: Python<'_>, manifest: PathBuf) -> PyResult<String> {
+    let jobs = py.allow_threads(|| orchard::load(&manifest).map(|m| orchard::plan(&m)));
+    to_json(&jobs.map_err(orchard_err)?)
+}
+
+/// orchard_run_job(manifest, out_dir, job_json, force=False) -> record_json
+///
+/// Runs one job of `orchard_plan` into `out_dir` (`orchard::run_job`): its row's steps through
+/// the step cache; returns `{"row", "steps": [{"row", "step", "key", "reused", "seconds"}]}`.
+#[pyfunction]
+#[pyo3(signature = (manifest, out_dir, job_json, force=false))]
+fn orchard_run_job(
+    py: Python<'_>,
+    manifest: PathBuf,
+    out_dir: PathBuf,
+    job_json: &str,
+    force: bool,
+) -> PyResult<String> {
+    let job: orchard::Job = from_json_arg("orchard job", job_json)?;
+    let record = py.allow_threads(|| -> PyResult<orchard::JobRecord> {
+        let m = orchard::load(&manifest).map_err(orchard_err)?;
+        let opts = orchard::RunOptions {
+            force,
+            progress: None,
+        };
+        orchard::run_job(&m, &out_dir, &job, &opts).map_err(orchard_err)
+    })?;
+    to_json(&record)
+}
+
+/// orchard_finish(manifest, out_dir, records_json, force=False, elapsed_s=None) -> summary_json
+///
+/// The orchard step over the job records of every row (`orchard::finish`) and the files in
+/// `out_dir`; returns the summary of `orchard`. `elapsed_s`: seconds the run has taken so far
+/// (the summary's `seconds` count from then).
+#[pyfunction]
+#[pyo3(signature = (manifest, out_dir, records_json, force=false, elapsed_s=None))]
+fn orchard_finish(
+    py: Python<'_>,
+    manifest: PathBuf,
+    out_dir: PathBuf,
+    records_json: &str,
+    force: bool,
+    elapsed_s: Option<f64>,
+) -> PyResult<String> {
+    let records: Vec<orchard::JobRecord> = from_json_arg("orchard job records", records_json)?;
+    let now = std::time::Instant::now();
+    let started = elapsed_s
+        .filter(|s| s.is_finite() && *s >= 0.0)
+        .and_then(|s| now.checked_sub(std::time::Duration::from_secs_f64(s)))
+        .unwrap_or(now);
+    let summary = py.allow_threads(|| -> PyResult<orchard::OrchardSummary> {
+        let m = orchard::load(&manifest).map_err(orchard_err)?;
+        let opts = orchard::RunOptions {
+            force,
+            progress: None,
+        };
+        orchard::finish(&m, &out_dir, &records, &opts, started).map_err(orchard_err)
+    })?;
+    to_json(&summary)
+}
+
 /// The native module.
 /// read_cameras(path, bundler_list=None) -> list of dicts
 ///
@@ -1051,5 +1168,9 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_mask, m)?)?;
     m.add_function(wrap_pyfunction!(read_cameras, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(orchard_whole, m)?)?;
+    m.add_function(wrap_pyfunction!(orchard_plan, m)?)?;
+    m.add_function(wrap_pyfunction!(orchard_run_job, m)?)?;
+    m.add_function(wrap_pyfunction!(orchard_finish, m)?)?;
     Ok(())
 }

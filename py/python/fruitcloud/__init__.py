@@ -45,6 +45,10 @@ __all__ = [
     "evaluate",
     "default_config",
     "simulate",
+    "orchard",
+    "orchard_plan",
+    "orchard_run_job",
+    "orchard_finish",
     "read_mask",
     "read_cameras",
     "write_mask",
@@ -310,3 +314,35 @@ def simulate(
     summary = _native.simulate(os.fspath(out), json.dumps(cfg) if cfg else None, passes,
                                bool(pcap), bool(mcap), bool(truth_cloud))
     return json.loads(summary)
+
+
+def orchard(manifest: PathLike, out: PathLike, force: bool = False, threads: Optional[int] = None) -> Dict[str, Any]:
+    """Runs a whole orchard as ``fruitcloud orchard MANIFEST -o OUT --json`` does (the same Rust
+    code, the same bytes in ``out``): every row's steps (reused when unchanged, all redone with
+    ``force``), the orchard's yield model, ``trees.csv``, ``orchard.gpkg``, the GeoJSON files,
+    ``report.html`` and ``run.json``. Returns the summary dict (``steps_run``, ``steps_reused``,
+    ``steps``, ``detections``, ``mass_kg_detected``, …). ``threads``: size of the thread pool
+    (results never depend on it)."""
+    return json.loads(_native.orchard(os.fspath(manifest), os.fspath(out), bool(force), threads))
+
+
+def orchard_plan(manifest: PathLike) -> list:
+    """The independent jobs of an orchard run, one per row: ``[{"row", "steps"}]`` (what
+    :func:`fruitcloud.distributed.orchard` submits as Dask tasks)."""
+    return json.loads(_native.orchard_plan(os.fspath(manifest)))
+
+
+def orchard_run_job(manifest: PathLike, out: PathLike, job: Mapping[str, Any], force: bool = False) -> Dict[str, Any]:
+    """Runs one job of :func:`orchard_plan` into ``out`` (its row's steps through the step
+    cache of ``out/steps``); returns its record ``{"row", "steps": [{"row", "step", "key",
+    "reused", "seconds"}]}`` for :func:`orchard_finish`."""
+    return json.loads(_native.orchard_run_job(os.fspath(manifest), os.fspath(out), json.dumps(dict(job)),
+                                              bool(force)))
+
+
+def orchard_finish(manifest: PathLike, out: PathLike, records: Sequence[Mapping[str, Any]], force: bool = False,
+                   elapsed_s: Optional[float] = None) -> Dict[str, Any]:
+    """The orchard step over the records of every row's job (any order) and the orchard's files in
+    ``out``; returns the summary of :func:`orchard` (``seconds`` counted from ``elapsed_s`` ago)."""
+    return json.loads(_native.orchard_finish(os.fspath(manifest), os.fspath(out),
+                                             json.dumps([dict(r) for r in records]), bool(force), elapsed_s))

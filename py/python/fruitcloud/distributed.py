@@ -9,12 +9,22 @@ need the ``fruitcloud`` wheel and access to the files::
     from fruitcloud import distributed
     with Client() as client:                      # or Client(SLURMCluster(...))
         results = distributed.detect_trees(["Tree01.las", "Tree02.las"], client=client)
+
+A whole orchard (``fruitcloud orchard`` on Dask, the same files byte for byte; see
+docs/distributed.md)::
+
+    python -m fruitcloud.distributed orchard orchard.toml -o OUT [--scheduler tcp://host:8786]
+    distributed.orchard("orchard.toml", "OUT", client=client)
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
+import json
 import os
+import sys
+import time
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Sequence, Tuple
 
 __all__ = [
@@ -27,6 +37,9 @@ __all__ = [
     "segment_batch",
     "segment_batches",
     "summarise",
+    "orchard",
+    "orchard_job",
+    "main",
 ]
 
 
@@ -146,3 +159,126 @@ def segment_batches(images: Sequence[Tuple[str, Any]], segmenter: Callable[[Any]
 def summarise(results: Sequence[Mapping[str, Any]]) -> List[Dict[str, Any]]:
     """Per-tree counts from :func:`detect_trees` results: ``[{"path", "detections"}]``."""
     return [{"path": r["path"], "detections": len(r["detections"])} for r in results]
+
+
+def orchard_job(manifest: str, out: str, job: Mapping[str, Any], force: bool = False) -> Dict[str, Any]:
+    """One job of an orchard run on a worker (:func:`fruitcloud.orchard_run_job`): a row's steps
+    into ``out/steps/<row>/`` (reused when complete); returns the job's record."""
+    import fruitcloud
+
+    return fruitcloud.orchard_run_job(manifest, out, job, force=force)
+
+
+def orchard(manifest: os.PathLike | str, out: os.PathLike | str, client: Any = None, force: bool = False,
+            n_workers: Optional[int] = None,
+            on_done: Optional[Callable[[Dict[str, Any]], None]] = None) -> Dict[str, Any]:
+    """``fruitcloud orchard MANIFEST -o OUT`` on a Dask cluster: plans the run locally (one job per
+    row, :func:`fruitcloud.orchard_plan`), submits one task per job, gathers the records and
+    runs the orchard step and the orchard's files on the client (:func:`fruitcloud.orchard_finish`).
+    The Rust code is the CLI's, so ``out`` ends with the CLI's bytes (only ``run.json``'s
+    ``seconds`` differ). Every worker must see the manifest, its inputs and ``out`` at the same
+    absolute paths (a shared filesystem). ``client=None`` starts a LocalCluster of ``n_workers``
+    processes for the call; any ``dask.distributed.Client`` (a scheduler address, a
+    dask-jobqueue cluster) works. ``on_done(record)`` is called as each job finishes. Returns the
+    summary dict of :func:`fruitcloud.orchard`."""
+    import fruitcloud
+
+    t0 = time.monotonic()
+    jobs = fruitcloud.orchard_plan(manifest)
+    if client is None:
+        n = n_workers or max(1, min(len(jobs), os.cpu_count() or 1))
+        with local_client(n_workers=n) as c:
+            return _orchard_on(c, manifest, out, jobs, force, on_done, t0)
+    return _orchard_on(client, manifest, out, jobs, force, on_done, t0)
+
+
+def _orchard_on(client: Any, manifest: os.PathLike | str, out: os.PathLike | str, jobs: List[Dict[str, Any]],
+                force: bool, on_done: Optional[Callable[[Dict[str, Any]], None]], t0: float) -> Dict[str, Any]:
+    import fruitcloud
+    from dask.distributed import as_completed
+
+    # Workers may run in another folder: they get absolute paths; the summary keeps the caller's.
+    m_abs, out_abs = os.path.abspath(os.fspath(manifest)), os.path.abspath(os.fspath(out))
+    stamp = f"{os.getpid()}-{time.time_ns()}"
+    futures = [client.submit(orchard_job, m_abs, out_abs, job, force, pure=False,
+                             key=f"fruitcloud-orchard-{job['row']}-{stamp}")
+               for job in jobs]
+    if on_done is not None:
+        for f in as_completed(futures):
+            on_done(f.result())
+    records = client.gather(futures)
+    return fruitcloud.orchard_finish(manifest, out, records, force=force, elapsed_s=time.monotonic() - t0)
+
+
+def _say(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """``python -m fruitcloud.distributed orchard MANIFEST.toml -o OUT [--scheduler ADDRESS]
+    [--workers N] [--force] [--json]``."""
+    p = argparse.ArgumentParser(
+        prog="python -m fruitcloud.distributed",
+        description="fruitcloud on a Dask cluster.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="""examples:
+  python -m fruitcloud.distributed orchard O/orchard.toml -o R                 # LocalCluster
+  python -m fruitcloud.distributed orchard O/orchard.toml -o R --workers 2 --json
+  python -m fruitcloud.distributed orchard orchard.toml -o /shared/R --scheduler tcp://node1:8786
+
+Writes the files of `fruitcloud orchard MANIFEST -o OUT`, byte for byte (run.json's times
+aside). Workers must see the manifest, its inputs and OUT at the same paths (docs/distributed.md).""")
+    sub = p.add_subparsers(dest="command", required=True)
+    o = sub.add_parser("orchard", help="a whole orchard from one manifest, one Dask task per row",
+                       description="fruitcloud orchard MANIFEST -o OUT with one Dask task per row "
+                                   "(the same steps, step cache and files as the CLI).")
+    o.add_argument("manifest", metavar="MANIFEST.toml", help="the orchard manifest")
+    o.add_argument("-o", "--output", required=True, metavar="OUT", help="output folder (created)")
+    o.add_argument("--scheduler", metavar="ADDRESS",
+                   help="a running dask.distributed scheduler (tcp://host:8786 or a scheduler file's "
+                        "address); default: a LocalCluster on this machine")
+    o.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: min(rows, CPUs)); not with --scheduler")
+    o.add_argument("--force", action="store_true", help="redo every step")
+    o.add_argument("--json", action="store_true", help="print the JSON summary on stdout")
+    a = p.parse_args(argv)
+    if a.workers is not None and (a.workers < 1 or a.scheduler):
+        p.error("--workers takes a count of at least 1, and only without --scheduler")
+
+    def done(rec: Dict[str, Any]) -> None:
+        ran = sum(1 for s in rec["steps"] if not s["reused"])
+        _say(f"{rec['row']:>10} done: {ran} steps run, {len(rec['steps']) - ran} reused")
+
+    try:
+        try:
+            from dask.distributed import Client
+        except ImportError:
+            raise RuntimeError("fruitcloud.distributed needs dask[distributed] (pip install dask[distributed])") from None
+        if a.scheduler:
+            with Client(a.scheduler) as client:
+                s = orchard(a.manifest, a.output, client=client, force=a.force, on_done=done)
+        else:
+            s = orchard(a.manifest, a.output, force=a.force, n_workers=a.workers, on_done=done)
+    except Exception as e:  # noqa: BLE001 — every failure is a message and exit code 1
+        _say(f"error: {e}")
+        return 1
+    for st in s["steps"]:
+        _say(f"{st['row']:>10} {st['step']:<8} {'reused' if st['reused'] else 'ran   '} {st['seconds']:.2f} s")
+    cc = s.get("mass_kg_count_corrected")
+    _say(f"{s['name']}: {s['rows']} rows, {s['trees']} trees, {s['detections']} fruit detected, "
+         f"{s['mass_kg_detected']:.2f} kg detected" + (f", {cc:.2f} kg count-corrected" if cc is not None else "")
+         + f"; {s['steps_run']} steps run, {s['steps_reused']} reused; {s['seconds']:.1f} s")
+    for n in s["notes"]:
+        _say(f"note: {n}")
+    _say(f"wrote {', '.join(s['files'])} in {a.output}")
+    if a.json:
+        print(json.dumps(s, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    # Run through the imported module, so the tasks pickle as fruitcloud.distributed.* (workers
+    # import it) rather than as functions of __main__.
+    from fruitcloud import distributed as _distributed
+
+    sys.exit(_distributed.main())
