@@ -469,7 +469,7 @@ fn a_run_killed_at_several_points_resumes_to_the_bytes_of_a_clean_run() {
         "the first kill came after the run ended"
     );
     let after_first = complete_steps(&killed);
-    assert!(after_first >= 1 && after_first < 7, "{after_first} steps");
+    assert!((1..7).contains(&after_first), "{after_first} steps");
     assert!(
         kill_orchard_when(&manifest, &killed, &|_| complete_steps(&killed)
             > after_first),
