@@ -1001,7 +1001,7 @@ fn from_json_arg<T: serde::de::DeserializeOwned>(what: &str, json: &str) -> PyRe
 ///
 /// `fruitcloud orchard MANIFEST -o OUT` (`orchard::run`): every row's steps (resumable), the
 /// orchard step and the files in `out_dir`; returns the `--json` summary (also `run.json`).
-/// `threads` runs it on a pool of that many threads (the bytes never depend on it).
+/// `threads` sizes the process's thread pool, once per process (the bytes never depend on it).
 #[pyfunction]
 #[pyo3(name = "orchard", signature = (manifest, out_dir, force=false, threads=None))]
 fn orchard_whole(
@@ -1014,21 +1014,28 @@ fn orchard_whole(
     if threads == Some(0) {
         return Err(PyValueError::new_err("threads must be at least 1"));
     }
+    // The row threads hand their work to rayon's global pool: `threads` sizes it, once per
+    // process (as `--threads` does for the CLI).
+    if let Some(n) = threads
+        && rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .is_err()
+        && rayon::current_num_threads() != n
+    {
+        return Err(PyValueError::new_err(format!(
+            "threads={n}: this process's thread pool already has {} threads (it is sized once \
+             per process)",
+            rayon::current_num_threads()
+        )));
+    }
     let summary = py.allow_threads(|| -> PyResult<orchard::OrchardSummary> {
         let m = orchard::load(&manifest).map_err(orchard_err)?;
         let opts = orchard::RunOptions {
             force,
             progress: None,
         };
-        let go = || orchard::run(&m, &out_dir, &opts).map_err(orchard_err);
-        match threads {
-            None => go(),
-            Some(n) => rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .map_err(|e| PyValueError::new_err(format!("threads={n}: {e}")))?
-                .install(go),
-        }
+        orchard::run(&m, &out_dir, &opts).map_err(orchard_err)
     })?;
     to_json(&summary)
 }

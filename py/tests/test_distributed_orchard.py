@@ -99,7 +99,7 @@ def test_python_api_and_a_given_client_write_the_same_bytes(orchard_sim, fruitcl
     from fruitcloud import distributed
 
     api_out, client_out = tmp_path / "api", tmp_path / "client"
-    s = fruitcloud.orchard(orchard_sim, api_out, threads=1)
+    s = fruitcloud.orchard(orchard_sim, api_out)
     assert s["steps_run"] == 7 and s["rows"] == 2 and s["detections"] > 10
     done = []
     with distributed.local_client(n_workers=2) as client:

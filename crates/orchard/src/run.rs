@@ -1,6 +1,7 @@
 //! The runner: every row's steps, then the orchard's tables and maps.
 //!
-//! Per row (rows in parallel, `rayon`; each step's own work is parallel inside the libraries):
+//! Per row (rows in parallel, one thread each; each step's own work is parallel inside the
+//! libraries, on rayon's pool):
 //! 1. **georef** — every pass streamed from its capture (`georef::stream`, [`CaptureSource`]),
 //!    georeferenced with its track and merged on the first pass's origin (pass ids 0, 1, … in
 //!    manifest order), and cut into trees (trunks found, or the boundaries file): `row.las`,
@@ -34,7 +35,6 @@ use crate::steps::{KeyInputs, StepDone, Store};
 use georef::split::RowAxis;
 use georef::{BlockSource, Georeferencer, StreamOptions, TreeSplit};
 use pointcloud::utm::UtmZone;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -460,20 +460,11 @@ fn run_row(m: &Manifest, row: &Row, store: &Store, opts: &RunOptions<'_>) -> Res
         files: vec![],
         deps: vec![g.key.clone()],
     };
-    let (d, c) = rayon::join(
-        || -> Result<StepDone> {
-            note("detect", Event::Started);
-            let d = store.run(
-                &row.id,
-                "detect",
-                &dep(serde_json::to_value(&m.detect).unwrap_or_default()),
-                opts.force,
-                |dir| detect_step(m, row, &g.dir, dir),
-            )?;
-            done("detect", &d);
-            Ok(d)
-        },
-        || -> Result<StepDone> {
+    // Plain threads, not rayon's: the steps block (their readers and writers are threads that
+    // hand work to rayon's pool); on rayon's workers two blocked rows would hold every worker
+    // of a 2-core pool while their LAS encoders wait for one.
+    let (d, c) = std::thread::scope(|sc| {
+        let canopy = sc.spawn(|| -> Result<StepDone> {
             note("canopy", Event::Started);
             let c = store.run(
                 &row.id,
@@ -484,8 +475,24 @@ fn run_row(m: &Manifest, row: &Row, store: &Store, opts: &RunOptions<'_>) -> Res
             )?;
             done("canopy", &c);
             Ok(c)
-        },
-    );
+        });
+        let detect = (|| -> Result<StepDone> {
+            note("detect", Event::Started);
+            let d = store.run(
+                &row.id,
+                "detect",
+                &dep(serde_json::to_value(&m.detect).unwrap_or_default()),
+                opts.force,
+                |dir| detect_step(m, row, &g.dir, dir),
+            )?;
+            done("detect", &d);
+            Ok(d)
+        })();
+        let canopy = canopy
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p));
+        (detect, canopy)
+    });
     Ok(RowSteps {
         georef: g,
         detect: d?,
@@ -632,10 +639,19 @@ fn row_steps(m: &Manifest, store: &Store, records: &[JobRecord]) -> Result<Vec<R
 /// ([`run_job`], rows in parallel), [`finish`].
 pub fn run(m: &Manifest, out_dir: &Path, opts: &RunOptions<'_>) -> Result<OrchardSummary> {
     let t0 = Instant::now();
-    let records: Vec<JobRecord> = plan(m)
-        .par_iter()
-        .map(|j| run_job(m, out_dir, j, opts))
-        .collect::<Result<_>>()?;
+    // One plain thread per row (see `run_row`: blocking steps must not sit on rayon's workers);
+    // the work inside each step is rayon's.
+    let jobs = plan(m);
+    let records: Vec<JobRecord> = std::thread::scope(|sc| {
+        let handles: Vec<_> = jobs
+            .iter()
+            .map(|j| sc.spawn(move || run_job(m, out_dir, j, opts)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect::<Result<_>>()
+    })?;
     finish(m, out_dir, &records, opts, t0)
 }
 
