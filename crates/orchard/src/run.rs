@@ -279,7 +279,13 @@ fn georef_step(m: &Manifest, row: &Row, dir: &Path) -> Result<()> {
         passes: report
             .summaries
             .iter()
-            .map(|s| serde_json::to_value(s).unwrap_or_default())
+            .map(|s| {
+                let mut v = serde_json::to_value(s).unwrap_or_default();
+                // Input paths relative to the manifest's folder: the step's bytes must not
+                // depend on how the manifest was named (relative here, absolute on a worker).
+                relative_paths(&mut v, m.path.parent().unwrap_or(Path::new("")));
+                v
+            })
             .collect(),
     };
     write_json(&dir.join("georef.json"), &out)
@@ -324,6 +330,27 @@ fn detect_step(m: &Manifest, row: &Row, georef_dir: &Path, dir: &Path) -> Result
     // Wall times (the run's and every stage's) differ from run to run; the step's files do not.
     drop_seconds(&mut summary);
     write_json(&dir.join("detect.json"), &summary)
+}
+
+/// Every `"path"` string of a JSON value (at any depth) made relative to `base` where it lies
+/// under it.
+fn relative_paths(v: &mut serde_json::Value, base: &Path) {
+    match v {
+        serde_json::Value::Object(o) => {
+            for (k, x) in o.iter_mut() {
+                if k == "path"
+                    && let serde_json::Value::String(p) = x
+                    && let Ok(rel) = Path::new(p.as_str()).strip_prefix(base)
+                {
+                    *p = rel.to_string_lossy().replace('\\', "/");
+                } else {
+                    relative_paths(x, base);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|x| relative_paths(x, base)),
+        _ => {}
+    }
 }
 
 /// Removes every `seconds` key of a JSON value, at any depth.
@@ -1039,6 +1066,20 @@ pub fn step_dir(out_dir: &Path, row: &str, step: &str) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paths_relative_to_the_manifest() {
+        let mut v =
+            serde_json::json!({"track": {"path": "/a/O/r1/g.txt"}, "x": [{"path": "/b/g.txt"}]});
+        relative_paths(&mut v, Path::new("/a/O"));
+        assert_eq!(
+            v,
+            serde_json::json!({"track": {"path": "r1/g.txt"}, "x": [{"path": "/b/g.txt"}]})
+        );
+        let mut w = serde_json::json!({"path": "O/r1/g.txt"});
+        relative_paths(&mut w, Path::new("O"));
+        assert_eq!(w, serde_json::json!({"path": "r1/g.txt"}));
+    }
 
     #[test]
     fn drop_seconds_at_every_depth() {
