@@ -45,9 +45,9 @@ def all_files(out):
 
 
 def untimed(v):
-    """A summary without its wall-clock fields (`seconds`) and its output folder."""
+    """A summary without its wall-clock fields (`seconds`), its output folder and manifest path."""
     if isinstance(v, dict):
-        return {k: untimed(x) for k, x in v.items() if k not in ("seconds", "out_dir")}
+        return {k: untimed(x) for k, x in v.items() if k not in ("seconds", "out_dir", "manifest")}
     if isinstance(v, list):
         return [untimed(x) for x in v]
     return v
@@ -70,8 +70,10 @@ def distributed_cli(*args):
 def test_dask_runner_writes_the_cli_bytes_and_reruns_nothing(orchard_sim, fruitcloud_bin, tmp_path):
     pytest.importorskip("dask.distributed")
     cli_out, dask_out = tmp_path / "cli", tmp_path / "dask"
-    cli = subprocess.run([fruitcloud_bin, "orchard", str(orchard_sim), "-o", str(cli_out), "--json"],
-                         check=True, capture_output=True, text=True)
+    # The CLI given the manifest by a relative path, the runner by an absolute one (its workers
+    # always get absolute paths): the step files must not depend on it.
+    cli = subprocess.run([os.path.abspath(fruitcloud_bin), "orchard", "O/orchard.toml", "-o", str(cli_out), "--json"],
+                         check=True, capture_output=True, text=True, cwd=orchard_sim.parent.parent)
     cli_summary = json.loads(cli.stdout)
     assert cli_summary["steps_run"] == 7
 
