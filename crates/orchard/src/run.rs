@@ -1,6 +1,7 @@
 //! The runner: every row's steps, then the orchard's tables and maps.
 //!
-//! Per row (rows in parallel, `rayon`; each step's own work is parallel inside the libraries):
+//! Per row (rows in parallel, one thread each; each step's own work is parallel inside the
+//! libraries, on rayon's pool):
 //! 1. **georef** — every pass streamed from its capture (`georef::stream`, [`CaptureSource`]),
 //!    georeferenced with its track and merged on the first pass's origin (pass ids 0, 1, … in
 //!    manifest order), and cut into trees (trunks found, or the boundaries file): `row.las`,
@@ -18,6 +19,13 @@
 //!
 //! Every step is resumable ([`crate::steps`]). The outputs do not depend on the thread count:
 //! each row's steps are deterministic and the orchard step reads the rows in manifest order.
+//!
+//! The rows are independent [`Job`]s: [`run()`] is [`plan`] (one job per row), [`run_job`] for
+//! every job (rows in parallel) and [`finish`] (the orchard step and the files in `OUT/`). The
+//! Dask runner (`python -m fruitcloud.distributed orchard`) calls the same three through the
+//! Python bindings, one Dask task per job, so its files are the CLI's, byte for byte. The files
+//! in `OUT/` and the step folders carry no time; only `run.json` does (`seconds` of every step
+//! and of the run), beside the `reused` flags of this run.
 
 use crate::capture::CaptureSource;
 use crate::error::{Error, Result};
@@ -27,7 +35,6 @@ use crate::steps::{KeyInputs, StepDone, Store};
 use georef::split::RowAxis;
 use georef::{BlockSource, Georeferencer, StreamOptions, TreeSplit};
 use pointcloud::utm::UtmZone;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -63,7 +70,7 @@ pub struct RunOptions<'a> {
 }
 
 /// One step of a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StepRecord {
     /// Row id, or `_orchard`.
     pub row: String,
@@ -272,7 +279,13 @@ fn georef_step(m: &Manifest, row: &Row, dir: &Path) -> Result<()> {
         passes: report
             .summaries
             .iter()
-            .map(|s| serde_json::to_value(s).unwrap_or_default())
+            .map(|s| {
+                let mut v = serde_json::to_value(s).unwrap_or_default();
+                // Input paths relative to the manifest's folder: the step's bytes must not
+                // depend on how the manifest was named (relative here, absolute on a worker).
+                relative_paths(&mut v, m.path.parent().unwrap_or(Path::new("")));
+                v
+            })
             .collect(),
     };
     write_json(&dir.join("georef.json"), &out)
@@ -314,11 +327,42 @@ fn detect_step(m: &Manifest, row: &Row, georef_dir: &Path, dir: &Path) -> Result
         .collect();
     write_json(&dir.join("fruit.json"), &fruit)?;
     let mut summary = serde_json::to_value(&out.summary).unwrap_or_default();
-    if let Some(o) = summary.as_object_mut() {
-        // Wall times differ from run to run; the step's files should not.
-        o.remove("seconds");
-    }
+    // Wall times (the run's and every stage's) differ from run to run; the step's files do not.
+    drop_seconds(&mut summary);
     write_json(&dir.join("detect.json"), &summary)
+}
+
+/// Every `"path"` string of a JSON value (at any depth) made relative to `base` where it lies
+/// under it.
+fn relative_paths(v: &mut serde_json::Value, base: &Path) {
+    match v {
+        serde_json::Value::Object(o) => {
+            for (k, x) in o.iter_mut() {
+                if k == "path"
+                    && let serde_json::Value::String(p) = x
+                    && let Ok(rel) = Path::new(p.as_str()).strip_prefix(base)
+                {
+                    *p = rel.to_string_lossy().replace('\\', "/");
+                } else {
+                    relative_paths(x, base);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|x| relative_paths(x, base)),
+        _ => {}
+    }
+}
+
+/// Removes every `seconds` key of a JSON value, at any depth.
+fn drop_seconds(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(o) => {
+            o.remove("seconds");
+            o.values_mut().for_each(drop_seconds);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(drop_seconds),
+        _ => {}
+    }
 }
 
 /// The canopy step of a row.
@@ -443,20 +487,11 @@ fn run_row(m: &Manifest, row: &Row, store: &Store, opts: &RunOptions<'_>) -> Res
         files: vec![],
         deps: vec![g.key.clone()],
     };
-    let (d, c) = rayon::join(
-        || -> Result<StepDone> {
-            note("detect", Event::Started);
-            let d = store.run(
-                &row.id,
-                "detect",
-                &dep(serde_json::to_value(&m.detect).unwrap_or_default()),
-                opts.force,
-                |dir| detect_step(m, row, &g.dir, dir),
-            )?;
-            done("detect", &d);
-            Ok(d)
-        },
-        || -> Result<StepDone> {
+    // Plain threads, not rayon's: the steps block (their readers and writers are threads that
+    // hand work to rayon's pool); on rayon's workers two blocked rows would hold every worker
+    // of a 2-core pool while their LAS encoders wait for one.
+    let (d, c) = std::thread::scope(|sc| {
+        let canopy = sc.spawn(|| -> Result<StepDone> {
             note("canopy", Event::Started);
             let c = store.run(
                 &row.id,
@@ -467,8 +502,24 @@ fn run_row(m: &Manifest, row: &Row, store: &Store, opts: &RunOptions<'_>) -> Res
             )?;
             done("canopy", &c);
             Ok(c)
-        },
-    );
+        });
+        let detect = (|| -> Result<StepDone> {
+            note("detect", Event::Started);
+            let d = store.run(
+                &row.id,
+                "detect",
+                &dep(serde_json::to_value(&m.detect).unwrap_or_default()),
+                opts.force,
+                |dir| detect_step(m, row, &g.dir, dir),
+            )?;
+            done("detect", &d);
+            Ok(d)
+        })();
+        let canopy = canopy
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p));
+        (detect, canopy)
+    });
     Ok(RowSteps {
         georef: g,
         detect: d?,
@@ -476,16 +527,174 @@ fn run_row(m: &Manifest, row: &Row, store: &Store, opts: &RunOptions<'_>) -> Res
     })
 }
 
-/// Runs the orchard of `m` into `out_dir` (see the module docs).
+/// One independent unit of a run: a row's steps ([`ROW_STEPS`]) through the step cache. Jobs
+/// share nothing but the output folder, so they may run in any order, in threads or in
+/// processes on other hosts (the folder on a shared filesystem): [`plan`] → [`run_job`] for
+/// each → [`finish`] is what [`run()`] does, and what `python -m fruitcloud.distributed`
+/// does with one Dask task per job.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Job {
+    /// The row id (`[[row]] id` of the manifest).
+    pub row: String,
+    /// The steps the job runs, in order (georef, then detect and canopy).
+    pub steps: Vec<String>,
+}
+
+/// What a job did: its row's steps, with their keys ([`finish`] reads the step folders of
+/// these keys).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobRecord {
+    /// The row id.
+    pub row: String,
+    /// The row's steps, in [`ROW_STEPS`] order.
+    pub steps: Vec<StepRecord>,
+}
+
+/// The jobs of a run of `m`: one per row, in manifest order.
+pub fn plan(m: &Manifest) -> Vec<Job> {
+    m.rows
+        .iter()
+        .map(|r| Job {
+            row: r.id.clone(),
+            steps: ROW_STEPS.iter().map(|s| s.to_string()).collect(),
+        })
+        .collect()
+}
+
+fn job_row<'m>(m: &'m Manifest, row: &str) -> Result<&'m Row> {
+    m.rows.iter().find(|r| r.id == row).ok_or_else(|| {
+        Error::Parameter(format!(
+            "{}: no row {row:?} in the manifest (its rows: {})",
+            m.path.display(),
+            m.rows
+                .iter()
+                .map(|r| r.id.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
+    })
+}
+
+/// Runs one job of [`plan`] into `out_dir` (created): its row's steps, each reused when a
+/// complete folder of its key is there (unless `opts.force`).
+pub fn run_job(
+    m: &Manifest,
+    out_dir: &Path,
+    job: &Job,
+    opts: &RunOptions<'_>,
+) -> Result<JobRecord> {
+    let want: Vec<String> = ROW_STEPS.iter().map(|s| s.to_string()).collect();
+    if job.steps != want {
+        return Err(Error::Parameter(format!(
+            "job of row {:?}: steps {:?}, but a row job runs {want:?}",
+            job.row, job.steps
+        )));
+    }
+    let row = job_row(m, &job.row)?;
+    std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
+    let s = run_row(m, row, &Store::new(out_dir), opts)?;
+    let record = |name: &str, d: &StepDone| StepRecord {
+        row: row.id.clone(),
+        step: name.into(),
+        key: d.key.clone(),
+        reused: d.reused,
+        seconds: d.seconds,
+    };
+    Ok(JobRecord {
+        row: row.id.clone(),
+        steps: vec![
+            record("georef", &s.georef),
+            record("detect", &s.detect),
+            record("canopy", &s.canopy),
+        ],
+    })
+}
+
+/// The row's steps of `records` as found in the output folder: every row of `m` needs one
+/// record, and each of its steps a complete folder of the record's key.
+fn row_steps(m: &Manifest, store: &Store, records: &[JobRecord]) -> Result<Vec<RowSteps>> {
+    m.rows
+        .iter()
+        .map(|r| -> Result<RowSteps> {
+            let mut found = records.iter().filter(|j| j.row == r.id);
+            let (Some(j), None) = (found.next(), found.next()) else {
+                return Err(Error::Parameter(format!(
+                    "row {:?} of {}: needs exactly one job record, got {} (run every job of the \
+                     plan, once, before finishing)",
+                    r.id,
+                    m.path.display(),
+                    records.iter().filter(|j| j.row == r.id).count()
+                )));
+            };
+            let step = |name: &str| -> Result<StepDone> {
+                let s = j.steps.iter().find(|s| s.step == name).ok_or_else(|| {
+                    Error::Parameter(format!(
+                        "the job record of row {:?} has no {name} step",
+                        r.id
+                    ))
+                })?;
+                let dir = store.dir(&r.id, name);
+                if !Store::complete(&dir, &s.key) {
+                    return Err(Error::Step {
+                        row: r.id.clone(),
+                        step: name.into(),
+                        message: format!(
+                            "{} holds no complete step of key {} (did the job write to another \
+                             folder? every worker must see the output folder at the same path)",
+                            dir.display(),
+                            s.key
+                        ),
+                    });
+                }
+                Ok(StepDone {
+                    dir,
+                    key: s.key.clone(),
+                    reused: s.reused,
+                    seconds: s.seconds,
+                })
+            };
+            Ok(RowSteps {
+                georef: step("georef")?,
+                detect: step("detect")?,
+                canopy: step("canopy")?,
+            })
+        })
+        .collect()
+}
+
+/// Runs the orchard of `m` into `out_dir` (see the module docs): [`plan`], every job
+/// ([`run_job`], rows in parallel), [`finish`].
 pub fn run(m: &Manifest, out_dir: &Path, opts: &RunOptions<'_>) -> Result<OrchardSummary> {
     let t0 = Instant::now();
+    // One plain thread per row (see `run_row`: blocking steps must not sit on rayon's workers);
+    // the work inside each step is rayon's.
+    let jobs = plan(m);
+    let records: Vec<JobRecord> = std::thread::scope(|sc| {
+        let handles: Vec<_> = jobs
+            .iter()
+            .map(|j| sc.spawn(move || run_job(m, out_dir, j, opts)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect::<Result<_>>()
+    })?;
+    finish(m, out_dir, &records, opts, t0)
+}
+
+/// The orchard step over the rows' steps of `records` (one [`JobRecord`] per row, any order),
+/// then the orchard's files in `out_dir` and `run.json` (whose `seconds` count from `started`).
+pub fn finish(
+    m: &Manifest,
+    out_dir: &Path,
+    records: &[JobRecord],
+    opts: &RunOptions<'_>,
+    started: Instant,
+) -> Result<OrchardSummary> {
+    let t0 = started;
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let store = Store::new(out_dir);
-    let rows: Vec<RowSteps> = m
-        .rows
-        .par_iter()
-        .map(|r| run_row(m, r, &store, opts))
-        .collect::<Result<_>>()?;
+    let rows = row_steps(m, &store, records)?;
 
     // The orchard step.
     let mut files = Vec::new();
@@ -857,6 +1066,28 @@ pub fn step_dir(out_dir: &Path, row: &str, step: &str) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn paths_relative_to_the_manifest() {
+        let mut v =
+            serde_json::json!({"track": {"path": "/a/O/r1/g.txt"}, "x": [{"path": "/b/g.txt"}]});
+        relative_paths(&mut v, Path::new("/a/O"));
+        assert_eq!(
+            v,
+            serde_json::json!({"track": {"path": "r1/g.txt"}, "x": [{"path": "/b/g.txt"}]})
+        );
+        let mut w = serde_json::json!({"path": "O/r1/g.txt"});
+        relative_paths(&mut w, Path::new("O"));
+        assert_eq!(w, serde_json::json!({"path": "r1/g.txt"}));
+    }
+
+    #[test]
+    fn drop_seconds_at_every_depth() {
+        let mut v =
+            serde_json::json!({"seconds": 1, "a": [{"seconds": 2, "n": 3}], "b": {"seconds": 4}});
+        drop_seconds(&mut v);
+        assert_eq!(v, serde_json::json!({"a": [{"n": 3}], "b": {}}));
+    }
 
     #[test]
     fn ring_area_of_a_unit_square() {
