@@ -675,17 +675,16 @@ fn simulated_photo_set_camera_formats_metrics_and_train_sfm() {
             cmd.args(["--sfm-preset", p]);
         }
         ok_json(
-            &cmd
-                .args([
-                    "--cloud",
-                    "sfm/cloud.ply",
-                    "--cameras",
-                    "cameras/colmap_bin",
-                ])
-                .args(["--masks", "masks", "--gt", "gt/annotations", "--json", "-o"])
-                .arg(d.path().join(out))
-                .output()
-                .unwrap(),
+            &cmd.args([
+                "--cloud",
+                "sfm/cloud.ply",
+                "--cameras",
+                "cameras/colmap_bin",
+            ])
+            .args(["--masks", "masks", "--gt", "gt/annotations", "--json", "-o"])
+            .arg(d.path().join(out))
+            .output()
+            .unwrap(),
         )
     };
     let r4 = fit("paper", Some("paper"), "fp4.json");

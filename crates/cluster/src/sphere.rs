@@ -195,9 +195,12 @@ fn nearest_direction(dirs: &[[f64; 3]], v: [f64; 3], n: f64) -> usize {
     let i0 = index_of_z(uz).round().clamp(0.0, nf - 1.0) as usize;
     let mut seed = f64::NEG_INFINITY;
     for off in [0usize, 1, 2, 3, 5, 8, 13, 21, 34] {
-        for i in [i0.checked_sub(off), i0.checked_add(off).filter(|&i| i < len)]
-            .into_iter()
-            .flatten()
+        for i in [
+            i0.checked_sub(off),
+            i0.checked_add(off).filter(|&i| i < len),
+        ]
+        .into_iter()
+        .flatten()
         {
             seed = seed.max(dot(&dirs[i]));
         }

@@ -1303,10 +1303,16 @@ mod tests {
         for name in PRESETS {
             assert_eq!(ProjectConfig::preset(name).unwrap().variant(), name);
         }
-        assert_eq!(ProjectConfig::default(), ProjectConfig::preset(DEFAULT_PRESET).unwrap());
+        assert_eq!(
+            ProjectConfig::default(),
+            ProjectConfig::preset(DEFAULT_PRESET).unwrap()
+        );
         assert_eq!(ProjectConfig::paper().min_view_share, 0.0);
         let e = ProjectConfig::preset("p7").unwrap_err().to_string();
-        assert!(e.contains("\"p7\"") && e.contains("paper, reference, transfer"), "{e}");
+        assert!(
+            e.contains("\"p7\"") && e.contains("paper, reference, transfer"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -1314,7 +1320,12 @@ mod tests {
         let published = default_fp_model();
         // The transfer preset's own stage is the view-share filter; the others' the SVM.
         let mut t = ProjectConfig::transfer();
-        assert_eq!(FpChoice::parse("default").resolve("transfer", &mut t).unwrap(), None);
+        assert_eq!(
+            FpChoice::parse("default")
+                .resolve("transfer", &mut t)
+                .unwrap(),
+            None
+        );
         assert_eq!(t.min_view_share, ProjectConfig::transfer().min_view_share);
         let mut p = ProjectConfig::paper();
         let m = FpChoice::PresetDefault.resolve("paper", &mut p).unwrap();
@@ -1327,7 +1338,12 @@ mod tests {
             assert_eq!(t.min_view_share, 0.0, "{name}");
         }
         let mut t = ProjectConfig::transfer();
-        assert_eq!(FpChoice::parse("view-share").resolve("transfer", &mut t).unwrap(), None);
+        assert_eq!(
+            FpChoice::parse("view-share")
+                .resolve("transfer", &mut t)
+                .unwrap(),
+            None
+        );
         assert_eq!(t.min_view_share, 0.1);
         assert!(
             FpChoice::PresetDefault
@@ -1347,7 +1363,10 @@ mod tests {
             .resolve("paper", &mut c)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("bad.json") && e.contains("line") && e.contains("LinearModel"), "{e}");
+        assert!(
+            e.contains("bad.json") && e.contains("line") && e.contains("LinearModel"),
+            "{e}"
+        );
         let missing = d.join("absent.json");
         let e = FpChoice::Model(missing.clone())
             .resolve("paper", &mut c)

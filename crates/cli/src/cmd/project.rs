@@ -96,9 +96,7 @@ pub fn run(args: Args) -> Result<()> {
         .fp_model
         .as_deref()
         .map_or(FpChoice::PresetDefault, FpChoice::parse);
-    let fp = fp_choice
-        .resolve(preset, &mut cfg)
-        .context("--fp-model")?;
+    let fp = fp_choice.resolve(preset, &mut cfg).context("--fp-model")?;
     let masks = project::mask::open(&args.masks)
         .with_context(|| format!("opening masks {}", args.masks.display()))?;
     let cams = project::camera::read(&args.cameras, args.bundler_list.as_deref(), &|name| {
