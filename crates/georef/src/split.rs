@@ -204,6 +204,25 @@ pub fn auto_boundaries_weighted(
             hist[b] += weight;
         }
     }
+    let mut chosen = spaced_trunk_peaks(&hist, cfg, |p| smin + (p as f64 + 0.5) * cfg.bin_m, &[]);
+    chosen.sort_by(f64::total_cmp);
+    let b = boundaries_around(&chosen, cfg.min_tree_spacing_m);
+    (chosen, b)
+}
+
+/// The trunks of an along-row trunk-band histogram (`hist[b]`: points of bin `b`, `bin_m`
+/// wide): the moving average over `smooth_bins` bins, its local maxima of at least
+/// `min_trunk_points` (a plateau counts at its right end), taken strongest first (ties: the
+/// lower bin) when they lie `min_tree_spacing_m` from every trunk taken and from `taken`;
+/// `s_of(bin)` is the bin centre's position along the row. Returned unsorted (in the order
+/// taken). The offline split ([`auto_boundaries_weighted`]) and the live run's online trunks share it.
+pub fn spaced_trunk_peaks(
+    hist: &[f64],
+    cfg: &SplitConfig,
+    s_of: impl Fn(usize) -> f64,
+    taken: &[f64],
+) -> Vec<f64> {
+    let nb = hist.len();
     let w = cfg.smooth_bins.max(1);
     let half = w / 2;
     let sm: Vec<f64> = (0..nb)
@@ -223,17 +242,16 @@ pub fn auto_boundaries_weighted(
     peaks.sort_by(|&a, &b| sm[b].total_cmp(&sm[a]).then(a.cmp(&b)));
     let mut chosen: Vec<f64> = Vec::new();
     for p in peaks {
-        let sp = smin + (p as f64 + 0.5) * cfg.bin_m;
+        let sp = s_of(p);
         if chosen
             .iter()
+            .chain(taken)
             .all(|&c| (c - sp).abs() >= cfg.min_tree_spacing_m)
         {
             chosen.push(sp);
         }
     }
-    chosen.sort_by(f64::total_cmp);
-    let b = boundaries_around(&chosen, cfg.min_tree_spacing_m);
-    (chosen, b)
+    chosen
 }
 
 /// Boundaries around trunk positions: midpoints, and half a spacing beyond the ends (`spacing`

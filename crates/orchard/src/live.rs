@@ -459,7 +459,6 @@ impl OnlineTrunks {
             return vec![];
         };
         let (lo, hi) = (g + self.cfg.trunk_band_m[0], g + self.cfg.trunk_band_m[1]);
-        let nb = self.bins.len();
         let band: Vec<f64> = self
             .bins
             .iter()
@@ -474,34 +473,13 @@ impl OnlineTrunks {
                     .sum()
             })
             .collect();
-        let w = self.cfg.smooth_bins.max(1);
-        let half = w / 2;
-        let sm: Vec<f64> = (0..nb)
-            .map(|i| {
-                let a = i.saturating_sub(half);
-                let b = (i + w - half).min(nb);
-                band[a..b].iter().sum::<f64>() * w as f64 / (b - a) as f64
-            })
-            .collect();
-        let mut peaks: Vec<usize> = (0..nb)
-            .filter(|&i| {
-                sm[i] >= self.cfg.min_trunk_points as f64
-                    && (i == 0 || sm[i] >= sm[i - 1])
-                    && (i + 1 == nb || sm[i] > sm[i + 1])
-            })
-            .collect();
-        peaks.sort_by(|&a, &b| sm[b].total_cmp(&sm[a]).then(a.cmp(&b)));
-        let mut chosen: Vec<f64> = Vec::new();
-        for p in peaks {
-            let sp = (self.first_bin as f64 + p as f64 + 0.5) * self.cfg.bin_m;
-            if chosen
-                .iter()
-                .chain(&self.confirmed)
-                .all(|&c| (c - sp).abs() >= self.cfg.min_tree_spacing_m)
-            {
-                chosen.push(sp);
-            }
-        }
+        let first = self.first_bin as f64;
+        let mut chosen = georef::split::spaced_trunk_peaks(
+            &band,
+            &self.cfg,
+            |p| (first + p as f64 + 0.5) * self.cfg.bin_m,
+            &self.confirmed,
+        );
         chosen.sort_by(f64::total_cmp);
         chosen
     }
