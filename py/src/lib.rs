@@ -741,7 +741,7 @@ fn memory_masks(masks: &Bound<'_, PyDict>) -> PyResult<project::mask::MemoryMask
 /// --fp-model`.
 #[pyfunction]
 #[pyo3(signature = (cameras_path, cloud, masks_path=None, masks=None, config_json=None, fp_model="default", preset=None))]
-#[allow(clippy::type_complexity)]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn project_masks<'py>(
     py: Python<'py>,
     cameras_path: PathBuf,
