@@ -205,13 +205,7 @@ impl NmeaReceiver {
                                         return;
                                     }
                                 }
-                                Err(e)
-                                    if matches!(
-                                        e.kind(),
-                                        std::io::ErrorKind::WouldBlock
-                                            | std::io::ErrorKind::TimedOut
-                                            | std::io::ErrorKind::Interrupted
-                                    ) => {}
+                                Err(e) if retry(&e) => {}
                                 Err(_) => return,
                             }
                         }
@@ -336,13 +330,7 @@ fn read_tcp(
                 }
             }
             // A timeout keeps the partial line in `line`: read_until appends.
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock
-                        | std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::Interrupted
-                ) => {}
+            Err(e) if retry(&e) => {}
             Err(_) => return,
         }
     }
@@ -568,6 +556,16 @@ impl OnlineNmea {
         };
         Some((track, report))
     }
+}
+
+/// A read that timed out or was interrupted: try again (the sockets poll with a timeout).
+fn retry(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::WouldBlock
+            | std::io::ErrorKind::TimedOut
+            | std::io::ErrorKind::Interrupted
+    )
 }
 
 #[cfg(test)]
