@@ -1,7 +1,7 @@
 //! Errors of the georef crate: every message names the file, the line or byte offset where known,
 //! what was expected and what was found, and — for the time problems — both spans in UTC.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Result alias of this crate.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -84,7 +84,7 @@ pub enum Error {
     #[error(transparent)]
     Cloud(#[from] pointcloud::Error),
     /// An output file could not be written (how to fix: check the directory and the free space).
-    #[error("writing {path}: {source}")]
+    #[error("{}", write_message(.path, .source))]
     Write {
         /// The output file.
         path: PathBuf,
@@ -143,5 +143,36 @@ impl Error {
             self,
             Error::Line { .. } | Error::Binary { .. } | Error::OutOfOrder { .. }
         )
+    }
+}
+
+/// `writing PATH: why`, with the path once: the writer's own error usually starts with it.
+fn write_message(path: &Path, source: &pointcloud::Error) -> String {
+    let p = path.display().to_string();
+    let why = source.to_string();
+    let why = why.strip_prefix(&format!("{p}: ")).unwrap_or(&why);
+    format!("writing {p}: {why}")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_write_error_names_the_path_once() {
+        let e = Error::Write {
+            path: "off/cloud.las".into(),
+            source: pointcloud::Error::io(
+                "off/cloud.las",
+                std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    "the folder off does not exist",
+                ),
+            ),
+        };
+        assert_eq!(
+            e.to_string(),
+            "writing off/cloud.las: the folder off does not exist"
+        );
     }
 }

@@ -76,10 +76,26 @@ pub fn temp_beside(dest: &Path) -> std::io::Result<tempfile::NamedTempFile> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
+    if !dir.is_dir() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::NotFound,
+            format!("the folder {} does not exist", dir.display()),
+        ));
+    }
     let tmp = tempfile::Builder::new()
         .prefix(&format!(".{name}."))
         .suffix(".tmp")
-        .tempfile_in(&dir)?;
+        .tempfile_in(&dir)
+        .map_err(|e| {
+            // tempfile's message ends with " at path <the temporary name>": the user named
+            // the destination, not that name.
+            let text = e.to_string();
+            let text = text.split(" at path ").next().unwrap_or(&text).to_string();
+            std::io::Error::new(
+                e.kind(),
+                format!("cannot create a file in {}: {text}", dir.display()),
+            )
+        })?;
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
@@ -144,5 +160,22 @@ mod tests {
                 0o644
             );
         }
+    }
+
+    #[test]
+    fn a_missing_folder_is_named_once_without_the_temporary_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("no-such-folder").join("x.las");
+        let msg = AtomicFile::create(&p).err().unwrap().to_string();
+        let folder = dir.path().join("no-such-folder");
+        assert_eq!(
+            msg,
+            format!(
+                "{}: the folder {} does not exist",
+                p.display(),
+                folder.display()
+            )
+        );
+        assert!(!msg.contains(" at path "), "{msg}");
     }
 }
