@@ -10,8 +10,11 @@
 //! - Automatically ([`auto_boundaries`]): the trunks are the peaks of the along-row histogram of
 //!   the points in a low height band (`trunk_band_m` above the ground, the `ground_percentile`
 //!   of the heights), in `bin_m` bins smoothed over `smooth_bins`, at least `min_trunk_points`
-//!   points, at least `min_tree_spacing_m` apart (strongest first); boundaries are the midpoints
-//!   between consecutive trunks, and half a spacing beyond the first and last.
+//!   points, strongest first, at least `min_tree_spacing_m` and `period_share` of the row's
+//!   tree spacing apart (the spacing from the histogram's autocorrelation, [`row_period`]);
+//!   boundaries are the emptiest points of the histogram in the middle half between consecutive
+//!   trunks (`gap_smooth_bins`; the midpoints when 0), and half a spacing beyond the first and
+//!   last.
 //!
 //! The LFuji-air dataset names per-tree files `Tree##_H#_F#_S#` (e.g. `Tree07_H2_af_E.mat`):
 //! [`tree_file_name`].
@@ -37,6 +40,18 @@ pub struct SplitConfig {
     pub min_tree_spacing_m: f64,
     /// Least (smoothed) points in a trunk's bin.
     pub min_trunk_points: usize,
+    /// Least distance between two trunks as a share of the row's tree spacing, estimated from
+    /// the band histogram ([`row_period`]): trunks are taken `max(min_tree_spacing_m,
+    /// period_share × period)` apart. Low foliage and a floor cut that removes the lowest
+    /// trunk put peaks between the trunks, which `min_tree_spacing_m` alone takes as trees
+    /// (10 trees for 6 on a simulated row). `0`: `min_tree_spacing_m` alone.
+    pub period_share: f64,
+    /// Longest tree spacing [`row_period`] looks for [m].
+    pub max_tree_spacing_m: f64,
+    /// Boundaries between two trunks at the emptiest point of the band histogram in the middle
+    /// half between them (smoothed over this many bins; the middle of a flat run), where the
+    /// canopies meet. `0`: the midpoints.
+    pub gap_smooth_bins: usize,
     /// Most points kept to find the trunks when a capture is streamed ([`crate::stream`]): every
     /// k-th georeferenced point, k = ⌈input points / sample_points⌉, each counting k in the
     /// histogram (k = 1, the whole row, below this size).
@@ -52,6 +67,9 @@ impl Default for SplitConfig {
             smooth_bins: 3,
             min_tree_spacing_m: 0.5,
             min_trunk_points: 20,
+            period_share: 0.65,
+            max_tree_spacing_m: 4.0,
+            gap_smooth_bins: 7,
             sample_points: 1 << 20,
         }
     }
@@ -204,10 +222,103 @@ pub fn auto_boundaries_weighted(
             hist[b] += weight;
         }
     }
-    let mut chosen = spaced_trunk_peaks(&hist, cfg, |p| smin + (p as f64 + 0.5) * cfg.bin_m, &[]);
+    let s_of = |p: usize| smin + (p as f64 + 0.5) * cfg.bin_m;
+    let sm = smoothed(&hist, cfg.smooth_bins);
+    let spacing = match row_period(&sm, cfg) {
+        Some(p) if cfg.period_share > 0.0 => cfg.min_tree_spacing_m.max(cfg.period_share * p),
+        _ => cfg.min_tree_spacing_m,
+    };
+    let mut chosen = peaks_spaced(&sm, cfg.min_trunk_points, spacing, s_of, &[]);
     chosen.sort_by(f64::total_cmp);
-    let b = boundaries_around(&chosen, cfg.min_tree_spacing_m);
+    let mut b = boundaries_around(&chosen, cfg.min_tree_spacing_m);
+    if cfg.gap_smooth_bins > 0 && chosen.len() >= 2 {
+        let gap = smoothed(&hist, cfg.gap_smooth_bins);
+        let bin = |s: f64| (((s - smin) / cfg.bin_m).floor().max(0.0) as usize).min(nb - 1);
+        for (k, w) in chosen.windows(2).enumerate() {
+            let d = w[1] - w[0];
+            let (lo, hi) = (bin(w[0] + d / 4.0), bin(w[1] - d / 4.0));
+            if let Some(g) = emptiest(&gap[lo..=hi.max(lo)]) {
+                b[k + 1] = s_of(lo) + g * cfg.bin_m;
+            }
+        }
+    }
     (chosen, b)
+}
+
+/// The moving average of `hist` over `w` bins (fewer at the ends), times `w`.
+fn smoothed(hist: &[f64], w: usize) -> Vec<f64> {
+    let nb = hist.len();
+    let w = w.max(1);
+    let half = w / 2;
+    (0..nb)
+        .map(|i| {
+            let lo = i.saturating_sub(half);
+            let hi = (i + w - half).min(nb);
+            hist[lo..hi].iter().sum::<f64>() * w as f64 / (hi - lo) as f64
+        })
+        .collect()
+}
+
+/// Offset [bins] of the least value of `v`: the middle of its first run of least values.
+fn emptiest(v: &[f64]) -> Option<f64> {
+    let m = v.iter().copied().reduce(f64::min)?;
+    let first = v.iter().position(|&x| x == m)?;
+    let run = v[first..].iter().take_while(|&&x| x == m).count();
+    Some(first as f64 + (run - 1) as f64 / 2.0)
+}
+
+/// The row's tree spacing [m] from a smoothed band histogram: over the lags in
+/// [`min_tree_spacing_m`, `max_tree_spacing_m`] (at most half the row), the strongest positive
+/// local maximum of the histogram's autocorrelation (mean removed), or the shortest maximum
+/// within 15 % of a half, third or quarter of its lag that is at least a quarter as strong (a
+/// row whose every other tree looks alike repeats at twice the spacing). `None` on a row too
+/// short for two spacings or without a repeat.
+///
+/// [`min_tree_spacing_m`]: SplitConfig::min_tree_spacing_m
+/// [`max_tree_spacing_m`]: SplitConfig::max_tree_spacing_m
+pub fn row_period(sm: &[f64], cfg: &SplitConfig) -> Option<f64> {
+    let n = sm.len();
+    if !(cfg.bin_m > 0.0) || n < 4 {
+        return None;
+    }
+    let mean = sm.iter().sum::<f64>() / n as f64;
+    let x: Vec<f64> = sm.iter().map(|v| v - mean).collect();
+    let lo = ((cfg.min_tree_spacing_m / cfg.bin_m).round() as usize).max(1);
+    let hi = ((cfg.max_tree_spacing_m / cfg.bin_m).round() as usize).min(n / 2);
+    if hi < lo + 2 {
+        return None;
+    }
+    let r: Vec<f64> = (lo - 1..=hi + 1)
+        .map(|l| {
+            if l >= n {
+                return 0.0;
+            }
+            x[..n - l]
+                .iter()
+                .zip(&x[l..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / n as f64
+        })
+        .collect();
+    let is_max = |i: usize| r[i] > 0.0 && r[i] >= r[i - 1] && r[i] > r[i + 1];
+    let maxima: Vec<usize> = (1..r.len() - 1).filter(|&i| is_max(i)).collect();
+    let &top = maxima
+        .iter()
+        .max_by(|&&a, &&b| r[a].total_cmp(&r[b]).then(b.cmp(&a)))?;
+    let lag = |i: usize| (lo - 1 + i) as f64;
+    // The largest maximum may be a multiple of the spacing (every other tree alike): take the
+    // shortest maximum near a whole fraction of it that is still a quarter as strong.
+    for m in (2..=4).rev() {
+        let want = lag(top) / m as f64;
+        if let Some(&i) = maxima
+            .iter()
+            .find(|&&i| (lag(i) - want).abs() <= 0.15 * want && r[i] >= 0.25 * r[top])
+        {
+            return Some(lag(i) * cfg.bin_m);
+        }
+    }
+    Some(lag(top) * cfg.bin_m)
 }
 
 /// The trunks of an along-row trunk-band histogram (`hist[b]`: points of bin `b`, `bin_m`
@@ -215,26 +326,35 @@ pub fn auto_boundaries_weighted(
 /// `min_trunk_points` (a plateau counts at its right end), taken strongest first (ties: the
 /// lower bin) when they lie `min_tree_spacing_m` from every trunk taken and from `taken`;
 /// `s_of(bin)` is the bin centre's position along the row. Returned unsorted (in the order
-/// taken). The offline split ([`auto_boundaries_weighted`]) and the live run's online trunks share it.
+/// taken). The live run's online trunks; the offline split ([`auto_boundaries_weighted`]) takes
+/// the same peaks at the row's spacing ([`SplitConfig::period_share`]).
 pub fn spaced_trunk_peaks(
     hist: &[f64],
     cfg: &SplitConfig,
     s_of: impl Fn(usize) -> f64,
     taken: &[f64],
 ) -> Vec<f64> {
-    let nb = hist.len();
-    let w = cfg.smooth_bins.max(1);
-    let half = w / 2;
-    let sm: Vec<f64> = (0..nb)
-        .map(|i| {
-            let lo = i.saturating_sub(half);
-            let hi = (i + w - half).min(nb);
-            hist[lo..hi].iter().sum::<f64>() * w as f64 / (hi - lo) as f64
-        })
-        .collect();
+    peaks_spaced(
+        &smoothed(hist, cfg.smooth_bins),
+        cfg.min_trunk_points,
+        cfg.min_tree_spacing_m,
+        s_of,
+        taken,
+    )
+}
+
+/// [`spaced_trunk_peaks`] on a smoothed histogram `sm`, `spacing` apart.
+fn peaks_spaced(
+    sm: &[f64],
+    min_points: usize,
+    spacing: f64,
+    s_of: impl Fn(usize) -> f64,
+    taken: &[f64],
+) -> Vec<f64> {
+    let nb = sm.len();
     let mut peaks: Vec<usize> = (0..nb)
         .filter(|&i| {
-            sm[i] >= cfg.min_trunk_points as f64
+            sm[i] >= min_points as f64
                 && (i == 0 || sm[i] >= sm[i - 1])
                 && (i + 1 == nb || sm[i] > sm[i + 1])
         })
@@ -246,7 +366,7 @@ pub fn spaced_trunk_peaks(
         if chosen
             .iter()
             .chain(taken)
-            .all(|&c| (c - sp).abs() >= cfg.min_tree_spacing_m)
+            .all(|&c| (c - sp).abs() >= spacing)
         {
             chosen.push(sp);
         }
@@ -353,6 +473,52 @@ mod tests {
         assert_eq!(trees.len(), 3);
         assert!(trees.iter().all(|t| t.len() >= 800));
         assert_eq!(tree_file_name(7, "H2_af_E", "mat"), "Tree07_H2_af_E.mat");
+    }
+
+    /// A band histogram of a 10 m row with a trunk every 20 bins (1 m), every other trunk
+    /// `other` as strong as the first, and between the trunks foliage clumps of 40 % of a
+    /// trunk's height 0.3-0.7 m behind it.
+    fn foliage_row(other: f64) -> Vec<f64> {
+        (0..=200)
+            .map(|i| {
+                let d = (i % 20) as f64;
+                let at = 6.0 + ((i / 20) * 3 % 9) as f64;
+                let k = (i + 10) / 20;
+                let trunk = if k % 2 == 1 { other } else { 1.0 }
+                    * 100.0
+                    * (-(d.min(20.0 - d)).powi(2) / 2.0).exp();
+                let leaves = 40.0 * (-((d - at).powi(2)) / 2.0).exp();
+                5.0 + trunk + leaves + (i % 7) as f64
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_row_period_keeps_foliage_peaks_between_trunks_out() {
+        let cfg = SplitConfig::default();
+        let hist = foliage_row(1.0);
+        let sm = smoothed(&hist, cfg.smooth_bins);
+        let p = row_period(&sm, &cfg).unwrap();
+        assert!((p - 1.0).abs() < 0.051, "{p}");
+        // Every other tree weaker: the strongest repeat is at 2 m, the spacing still 1 m.
+        let alt = row_period(&smoothed(&foliage_row(0.5), cfg.smooth_bins), &cfg).unwrap();
+        assert!((alt - 1.0).abs() < 0.051, "{alt}");
+        let s_of = |b: usize| (b as f64 + 0.5) * cfg.bin_m;
+        // `min_tree_spacing_m` alone takes every foliage peak too.
+        assert!(spaced_trunk_peaks(&hist, &cfg, s_of, &[]).len() > 10);
+        let mut t = peaks_spaced(&sm, cfg.min_trunk_points, 0.65 * p, s_of, &[]);
+        t.sort_by(f64::total_cmp);
+        assert_eq!(t.len(), 11, "{t:?}");
+        for (k, s) in t.iter().enumerate() {
+            // Trunks at bins 0, 20, …: s = 0.025, 1.025, …
+            assert!((s - (k as f64 + 0.025)).abs() < 0.06, "{t:?}");
+        }
+        // No repeat, or a row shorter than two spacings: no period.
+        assert_eq!(row_period(&[7.0; 200], &cfg), None);
+        assert_eq!(row_period(&sm[..15], &cfg), None);
+        // The emptiest point: the middle of the first run of least values.
+        assert_eq!(emptiest(&[3.0, 1.0, 1.0, 1.0, 2.0, 1.0]), Some(2.0));
+        assert_eq!(emptiest(&[]), None);
     }
 
     #[test]
