@@ -25,10 +25,11 @@
 //! `--split-trees`) by [`OnlineTrunks`]: the trunk-peak rule of [`georef::split`] on an
 //! along-row profile of the trunk band built as points arrive, a peak being final once the
 //! platform is `min_tree_spacing_m` + the pass margin past it. The pass margin is the scanner's
-//! along-row reach — the farthest behind the antenna a held point has been seen so far (the
-//! VLP-16's ±15° fan: ~0.7 m at the simulated 2.4 m from the row) — plus `pass_margin_m`
-//! (0.05 m). When the platform (the antenna at the latest posed time) is the pass margin past a
-//! tree's far boundary, no more points of that tree are expected: its points (only
+//! along-row reach — how far behind the antenna the held points have been seen so far, its
+//! `reach_quantile` (0.999; the VLP-16's ±15° fan: ~0.7-0.9 m at the simulated 2.4 m from the
+//! row) — plus `pass_margin_m` (0). When the platform (the antenna at the latest posed time) is
+//! the pass margin past a tree's far boundary, no more points of that tree are expected: its
+//! points (only
 //! those at or above the loosest reflectance threshold are held) go through
 //! [`cluster::pipeline::detect_with_histogram`] with the reflectance histogram so far, one
 //! [`TreeLine`] is reported and the points are freed. Points that arrive for a tree already
@@ -69,6 +70,27 @@ use std::time::{Duration, Instant};
 const SEEN_BIN_M: f64 = 0.1;
 /// Height bin of the trunk profile [m].
 const Z_BIN_M: f64 = 0.02;
+/// Bin of the along-row reach histogram [m].
+const REACH_BIN_M: f64 = 0.01;
+/// Bins of the reach histogram (the last one holds everything beyond 100 m).
+const REACH_BINS: usize = 10_000;
+
+/// The upper edge of the bin that holds the `q` quantile of `hist` (`REACH_BIN_M` bins) [m].
+fn reach_quantile(hist: &[u64], q: f64) -> f64 {
+    let n: u64 = hist.iter().sum();
+    if n == 0 {
+        return 0.0;
+    }
+    let want = ((q * n as f64).ceil() as u64).clamp(1, n);
+    let mut acc = 0;
+    for (i, &c) in hist.iter().enumerate() {
+        acc += c;
+        if acc >= want {
+            return (i + 1) as f64 * REACH_BIN_M;
+        }
+    }
+    hist.len() as f64 * REACH_BIN_M
+}
 /// Heights of the trunk profile around the origin's height [m] (either side).
 const Z_RANGE_M: f64 = 20.0;
 
@@ -76,10 +98,14 @@ const Z_RANGE_M: f64 = 20.0;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct LiveConfig {
-    /// How far past a tree's far boundary, beyond the farthest any held point has been seen
-    /// behind the antenna so far (the scanner's along-row reach), the platform must be before the
-    /// tree's line [m].
+    /// How far past a tree's far boundary, beyond the scanner's along-row reach (see
+    /// `reach_quantile`), the platform must be before the tree's line [m].
     pub pass_margin_m: f64,
+    /// The scanner's along-row reach is this quantile of how far behind the antenna the held
+    /// points have been seen so far (1: the farthest). Points seen farther behind than the
+    /// reach of a tree already reported are counted (`late_points`), not lost from the final
+    /// files; below 1 the line of a tree does not wait for the few farthest points.
+    pub reach_quantile: f64,
     /// Seconds of GNSS track kept for the online poses.
     pub track_window_s: f64,
     /// Travel after which the along-row axis is fixed [m].
@@ -94,7 +120,8 @@ pub struct LiveConfig {
 impl Default for LiveConfig {
     fn default() -> Self {
         LiveConfig {
-            pass_margin_m: 0.05,
+            pass_margin_m: 0.0,
+            reach_quantile: 0.999,
             track_window_s: 600.0,
             axis_baseline_m: 2.0,
             flush_interval_s: 0.2,
@@ -108,6 +135,8 @@ impl LiveConfig {
     pub fn validate(&self) -> Result<()> {
         let ok = |v: f64| v.is_finite() && v >= 0.0;
         if !(ok(self.pass_margin_m)
+            && self.reach_quantile > 0.0
+            && self.reach_quantile <= 1.0
             && ok(self.flush_interval_s)
             && self.track_window_s.is_finite()
             && self.track_window_s > 0.0
@@ -117,8 +146,9 @@ impl LiveConfig {
             && self.max_tree_length_m > 0.0)
         {
             return Err(Error::Parameter(format!(
-                "[live]: pass_margin_m and flush_interval_s must be ≥ 0, track_window_s, \
-                 axis_baseline_m and max_tree_length_m > 0 (got {self:?})"
+                "[live]: pass_margin_m and flush_interval_s must be ≥ 0, reach_quantile in \
+                 (0, 1], track_window_s, axis_baseline_m and max_tree_length_m > 0 (got \
+                 {self:?})"
             )));
         }
         Ok(())
@@ -247,7 +277,8 @@ pub struct LiveSummary {
     pub points_dropped: u64,
     /// Most points held at once for trees not yet passed.
     pub points_held_max: u64,
-    /// The scanner's along-row reach behind the antenna seen (the pass margin's base) [m].
+    /// The scanner's along-row reach at the end: the `reach_quantile` of how far behind the
+    /// antenna the held points were seen (the pass margin's base) [m].
     pub reach_m: f64,
     /// The receiver's report (buffers, queue, stop reason).
     pub listen: ListenReport,
@@ -551,8 +582,10 @@ struct Online {
     start_pos: Option<[f64; 3]>,
     axis: Option<RowAxis>,
     unassigned: Vec<(PointCloud, f64, Option<[f64; 3]>)>,
-    /// Farthest behind the antenna a held point was seen so far [m].
+    /// The along-row reach: the `reach_quantile` of `reach_hist` [m].
     reach: f64,
+    /// How far behind the antenna the held points were seen, in `REACH_BIN_M` bins.
+    reach_hist: Vec<u64>,
     held: Vec<Held>,
     held_points: u64,
     held_max: u64,
@@ -588,6 +621,7 @@ impl Online {
             axis: None,
             unassigned: Vec::new(),
             reach: 0.0,
+            reach_hist: Vec::new(),
             held: Vec::new(),
             held_points: 0,
             held_max: 0,
@@ -790,10 +824,15 @@ impl Online {
         let mask = reflectance_mask(&refl, &self.detect.reflectance.floor());
         if let Some(ps) = ps {
             for (&k, &si) in mask.iter().zip(&s) {
-                if k {
-                    self.reach = self.reach.max(ps - si);
+                if k && ps - si > 0.0 {
+                    let b = (((ps - si) / REACH_BIN_M) as usize).min(REACH_BINS - 1);
+                    if self.reach_hist.len() <= b {
+                        self.reach_hist.resize(b + 1, 0);
+                    }
+                    self.reach_hist[b] += 1;
                 }
             }
+            self.reach = reach_quantile(&self.reach_hist, self.live.reach_quantile);
         }
         let mut keep = mask;
         if let Some(d) = self.done_to {
@@ -1232,6 +1271,22 @@ pub fn detect_cloud(cloud: &Path, cfg: &DetectConfig, output: &Path) -> Result<u
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reach_is_a_quantile_of_the_points_seen_behind() {
+        // 999 points 0.50-0.51 m behind, one 3 m behind.
+        let mut h = vec![0u64; 301];
+        h[50] = 999;
+        h[300] = 1;
+        assert!((reach_quantile(&h, 0.999) - 0.51).abs() < 1e-9);
+        assert!((reach_quantile(&h, 1.0) - 3.01).abs() < 1e-9);
+        assert_eq!(reach_quantile(&[], 0.999), 0.0);
+        let bad = LiveConfig {
+            reach_quantile: 0.0,
+            ..LiveConfig::default()
+        };
+        assert!(bad.validate().is_err());
+    }
 
     /// A profile of trunks at s = 1, 2.2, 3.3 m (points in the trunk band) over a ground at
     /// z = 0, with canopy above; the platform drives along s.

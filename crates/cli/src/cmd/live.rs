@@ -33,7 +33,7 @@ Ctrl-C) OUTDIR/cloud.las and OUTDIR/detections.json are written exactly as
   fruitcloud georef --lidar OUTDIR/capture.pcap --gnss OUTDIR/gnss.nmea [same flags] -o OUTDIR/cloud.las
   fruitcloud detect OUTDIR/cloud.las --no-cloud -o OUTDIR/detections.json
 write them: every packet received is spooled to OUTDIR/capture.pcap, every NMEA sentence to
-OUTDIR/gnss.nmea. `[live]` in --config: pass_margin_m, track_window_s, axis_baseline_m,
+OUTDIR/gnss.nmea. `[live]` in --config: pass_margin_m, reach_quantile, track_window_s, axis_baseline_m,
 flush_interval_s, max_tree_length_m; `[listen]`: recv_buffer_bytes, queue_packets.")]
 pub struct Args {
     /// Data socket to listen on (HOST:PORT; port 0 lets the OS choose, printed first).
