@@ -707,3 +707,61 @@ fn cli_refuses_a_track_that_misses_the_capture_with_both_spans() {
     );
     assert!(!dir.path().join("row.las").exists());
 }
+
+/// `--split-trees auto` on a simulated row cuts as many trees as were planted, each boundary
+/// near the middle between two planted trunks. (The simulator's low canopy fills the trunk
+/// band between the trunks: the minimum spacing alone cut such rows into 1.5-2× their trees.)
+#[test]
+fn auto_split_of_a_simulated_row_finds_the_planted_trees() {
+    let dir = tempfile::tempdir().unwrap();
+    let sim = dir.path().join("S");
+    let o = fruitcloud()
+        .args([
+            "simulate", "--trees", "5", "--seed", "5", "--passes", "h1-e", "--out",
+        ])
+        .arg(&sim)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = fruitcloud()
+        .arg("georef")
+        .arg("--lidar")
+        .arg(sim.join("lidar/h1-e.pcap"))
+        .arg("--gnss")
+        .arg(sim.join("gnss/h1-e.nmea"))
+        .args(["--lever-arm", "h1", "--split-trees", "auto", "--json", "-o"])
+        .arg(dir.path().join("row.las"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let scene: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(sim.join("scene.json")).unwrap()).unwrap();
+    let origin: Vec<f64> = serde_json::from_value(j["origin"].clone()).unwrap();
+    let axis = RowAxis::from_bearing(
+        [origin[0], origin[1]],
+        j["attitude"]["bearing_deg"].as_f64().unwrap(),
+    );
+    let mut trunks: Vec<f64> = scene["trees"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| {
+            axis.s(
+                t["base_utm"][0].as_f64().unwrap(),
+                t["base_utm"][1].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    trunks.sort_by(f64::total_cmp);
+    let trees = j["trees"].as_array().unwrap();
+    assert_eq!(trees.len(), trunks.len(), "{trees:?} for trunks {trunks:?}");
+    for (k, w) in trunks.windows(2).enumerate() {
+        let cut = trees[k]["s_m"][1].as_f64().unwrap();
+        let mid = (w[0] + w[1]) / 2.0;
+        assert!(
+            (cut - mid).abs() < 0.25,
+            "boundary {k}: {cut} for trunks {trunks:?}"
+        );
+    }
+}
