@@ -224,10 +224,7 @@ pub fn auto_boundaries_weighted(
     }
     let s_of = |p: usize| smin + (p as f64 + 0.5) * cfg.bin_m;
     let sm = smoothed(&hist, cfg.smooth_bins);
-    let spacing = match row_period(&sm, cfg) {
-        Some(p) if cfg.period_share > 0.0 => cfg.min_tree_spacing_m.max(cfg.period_share * p),
-        _ => cfg.min_tree_spacing_m,
-    };
+    let spacing = spacing_of(&sm, cfg);
     let mut chosen = peaks_spaced(&sm, cfg.min_trunk_points, spacing, s_of, &[]);
     chosen.sort_by(f64::total_cmp);
     let mut b = boundaries_around(&chosen, cfg.min_tree_spacing_m);
@@ -243,6 +240,37 @@ pub fn auto_boundaries_weighted(
         }
     }
     (chosen, b)
+}
+
+/// The least distance between two trunks on a row with the band histogram `hist`:
+/// `max(min_tree_spacing_m, period_share × `[`row_period`]`)`, or `min_tree_spacing_m`
+/// without a period.
+pub fn trunk_spacing(hist: &[f64], cfg: &SplitConfig) -> f64 {
+    spacing_of(&smoothed(hist, cfg.smooth_bins), cfg)
+}
+
+fn spacing_of(sm: &[f64], cfg: &SplitConfig) -> f64 {
+    match row_period(sm, cfg) {
+        Some(p) if cfg.period_share > 0.0 => cfg.min_tree_spacing_m.max(cfg.period_share * p),
+        _ => cfg.min_tree_spacing_m,
+    }
+}
+
+/// [`spaced_trunk_peaks`] at `spacing` instead of `min_tree_spacing_m`.
+pub fn spaced_trunk_peaks_at(
+    hist: &[f64],
+    cfg: &SplitConfig,
+    spacing: f64,
+    s_of: impl Fn(usize) -> f64,
+    taken: &[f64],
+) -> Vec<f64> {
+    peaks_spaced(
+        &smoothed(hist, cfg.smooth_bins),
+        cfg.min_trunk_points,
+        spacing,
+        s_of,
+        taken,
+    )
 }
 
 /// The moving average of `hist` over `w` bins (fewer at the ends), times `w`.
@@ -334,13 +362,7 @@ pub fn spaced_trunk_peaks(
     s_of: impl Fn(usize) -> f64,
     taken: &[f64],
 ) -> Vec<f64> {
-    peaks_spaced(
-        &smoothed(hist, cfg.smooth_bins),
-        cfg.min_trunk_points,
-        cfg.min_tree_spacing_m,
-        s_of,
-        taken,
-    )
+    spaced_trunk_peaks_at(hist, cfg, cfg.min_tree_spacing_m, s_of, taken)
 }
 
 /// [`spaced_trunk_peaks`] on a smoothed histogram `sm`, `spacing` apart.

@@ -409,7 +409,17 @@ pub struct OnlineTrunks {
     /// Bins before this one were dropped (final).
     trimmed_to: i64,
     confirmed: Vec<f64>,
+    /// Trunk-band counts of the last `ROW_BAND_BINS` along-row bins (the band over the ground
+    /// when the points came), for the row's tree spacing ([`georef::split::trunk_spacing`]).
+    row_band: VecDeque<f64>,
+    /// Along-row bin index of `row_band[0]`.
+    row_first: i64,
+    /// The least distance between two trunks so far [m].
+    spacing: f64,
 }
+
+/// Along-row bins of the band profile the online tree spacing is estimated on (100 m).
+const ROW_BAND_BINS: usize = 2000;
 
 impl OnlineTrunks {
     /// An empty profile; heights are binned around `z0` [m].
@@ -423,6 +433,9 @@ impl OnlineTrunks {
             bins: VecDeque::new(),
             trimmed_to: i64::MIN,
             confirmed: Vec::new(),
+            row_band: VecDeque::new(),
+            row_first: i64::MIN,
+            spacing: cfg.min_tree_spacing_m,
         }
     }
 
@@ -434,11 +447,20 @@ impl OnlineTrunks {
     /// Adds points at along-row `s` [m] and height `z` [m].
     pub fn add(&mut self, s: &[f64], z: &[f64]) {
         let nz = self.ground.len();
+        let band = self
+            .ground_z()
+            .map(|g| [g + self.cfg.trunk_band_m[0], g + self.cfg.trunk_band_m[1]]);
         for (&si, &zi) in s.iter().zip(z) {
             let Some(zb) = self.zbin(zi) else { continue };
             self.ground[zb] += 1;
             self.ground_total += 1;
             let b = (si / self.cfg.bin_m).floor() as i64;
+            if let Some([lo, hi]) = band
+                && zi >= lo
+                && zi < hi
+            {
+                self.add_band(b);
+            }
             if self.first_bin == i64::MIN {
                 self.first_bin = b;
             }
@@ -462,6 +484,40 @@ impl OnlineTrunks {
                 h.resize(nz, 0);
             }
             h[zb] += 1;
+        }
+    }
+
+    /// One more band point in along-row bin `b` of the row profile (bins more than
+    /// `ROW_BAND_BINS` behind the newest are dropped).
+    fn add_band(&mut self, b: i64) {
+        if self.row_first == i64::MIN {
+            self.row_first = b;
+        }
+        if b < self.row_first {
+            let ahead = self.row_first - b;
+            if ahead as usize + self.row_band.len() > ROW_BAND_BINS {
+                return;
+            }
+            for _ in 0..ahead {
+                self.row_band.push_front(0.0);
+            }
+            self.row_first = b;
+        }
+        let k = (b - self.row_first) as usize;
+        if k >= self.row_band.len() {
+            if k - self.row_band.len() > ROW_BAND_BINS {
+                // A jump far ahead: start the profile again there.
+                self.row_band.clear();
+                self.row_first = b;
+            } else {
+                self.row_band.resize(k + 1, 0.0);
+            }
+        }
+        let k = (b - self.row_first) as usize;
+        self.row_band[k] += 1.0;
+        while self.row_band.len() > ROW_BAND_BINS {
+            self.row_band.pop_front();
+            self.row_first += 1;
         }
     }
 
@@ -505,9 +561,10 @@ impl OnlineTrunks {
             })
             .collect();
         let first = self.first_bin as f64;
-        let mut chosen = georef::split::spaced_trunk_peaks(
+        let mut chosen = georef::split::spaced_trunk_peaks_at(
             &band,
             &self.cfg,
+            self.spacing,
             |p| (first + p as f64 + 0.5) * self.cfg.bin_m,
             &self.confirmed,
         );
@@ -515,10 +572,14 @@ impl OnlineTrunks {
         chosen
     }
 
-    /// Confirms the peaks the platform at `platform_s` is `min_tree_spacing_m + margin` past,
-    /// drops the profile behind the last confirmed trunk; returns the confirmed trunks.
+    /// Confirms the peaks the platform at `platform_s` is the trunk spacing + `margin` past (the
+    /// spacing: `min_tree_spacing_m`, or `period_share` of the row's tree spacing once the
+    /// profile so far shows one), drops the profile behind the last confirmed trunk; returns
+    /// the confirmed trunks.
     pub fn confirm(&mut self, platform_s: f64, margin: f64) -> &[f64] {
-        let reach = platform_s - margin - self.cfg.min_tree_spacing_m;
+        let band: Vec<f64> = self.row_band.iter().copied().collect();
+        self.spacing = georef::split::trunk_spacing(&band, &self.cfg);
+        let reach = platform_s - margin - self.spacing;
         let new: Vec<f64> = self
             .peaks()
             .into_iter()
@@ -528,9 +589,9 @@ impl OnlineTrunks {
         // A peak further back than two spacings behind the reach can no longer be confirmed nor
         // compete with one that can: the window ends there (and a spacing before the last
         // trunk), so it stays a few metres long over any length of row.
-        let mut keep = reach - 2.0 * self.cfg.min_tree_spacing_m;
+        let mut keep = reach - 2.0 * self.spacing;
         if let Some(&last) = self.confirmed.last() {
-            keep = keep.max(last - self.cfg.min_tree_spacing_m);
+            keep = keep.max(last - self.spacing);
         }
         let keep_from = (keep / self.cfg.bin_m).floor() as i64;
         if self.first_bin != i64::MIN {
