@@ -5,11 +5,12 @@
 # masks, segmenter masks with their error kinds + STEM.json scores, COLMAP/Metashape/Bundler
 # cameras, the SfM-like cloud of the same scene), then `fruitcloud project` (the real CLI) with
 # the masks of PHOTOS of them (582, the thesis's count: the first 582 in COLMAP order; the other
-# cameras have no mask and are counted skips) onto the 1M-point SfM cloud, once more with all of
-# them, and the numpy peer (numpy_project.py) side by side on a subset of those photos.
+# cameras have no mask and are counted skips) onto the 1M-point SfM cloud with the CLI default,
+# once more with all of them, and the numpy peer (numpy_project.py, the paper's settings) side by
+# side with `fruitcloud project --preset paper` on a subset of those photos.
 #   benches/project/run_sim.sh [WORK=/tmp/p7sim] [REPEATS=3]
 # Env: PHOTOS (582), PEER_PHOTOS (20: every (PHOTOS/20)-th of them, for the numpy peer and the
-# Rust run compared with it), NUMPY_REPEATS (1), RENDER_ONLY (1: stop after the render), RES
+# Rust run compared with it), NUMPY_REPEATS (1: the first rounds that also run the peer), RENDER_ONLY (1: stop after the render), RES
 # (5184x3456), SFM_SPACING (0.015 m: ~1.5M points before the cut), POINTS (1000000:
 # sfm.max_points, a seeded uniform subset), SEED (1), NICE (0), FRUITCLOUD (the binary; default
 # $CARGO_TARGET_DIR/release/fruitcloud, built here), KEEP (1 keeps WORK).
@@ -82,19 +83,25 @@ timed() { # timed CMD... → WALL CPU DETS
   CPU=$(echo "$U + $S2" | bc -l)
   DETS=$("$PY" -c 'import json,sys; d=json.load(open(sys.argv[1])); s=d.get("summary", d); print(s.get("before_fp"), "->", d.get("detections"))' "$T.json")
 }
-rust() { # DIR → the fruitcloud project command line in RUST (timed runs it: no shell function)
-  RUST=("$B" project --cameras "$1/cameras/colmap" --masks "$1/masks" --cloud "$1/sfm/cloud.ply"
-    -o "$W/dets.json" --json)
+rust() { # DIR [FLAGS...] → the fruitcloud project command line in RUST (timed runs it: no shell function)
+  local d=$1; shift
+  RUST=("$B" project --cameras "$d/cameras/colmap" --masks "$d/masks" --cloud "$d/sfm/cloud.ply"
+    "$@" -o "$W/dets.json" --json)
 }
-full=(); fullc=(); sub=(); subc=(); numpy=(); numpyc=(); dets=""
-for _ in $(seq "$REP"); do
+# The PHOTOS runs: the CLI default (what a user runs: the transfer preset and its view-share
+# filter). The runs beside the numpy peer: `--preset paper` (the peer's algorithm: IoU
+# association, published 6-feature SVM). Interleaved: each round runs both, then the peer while
+# NUMPY_REPEATS lasts.
+full=(); fullc=(); sub=(); subc=(); numpy=(); numpyc=(); dets=""; ndets="numpy not run"
+for r in $(seq "$REP"); do
   rust "$W/run"; timed "${RUST[@]}"; full+=("$WALL"); fullc+=("$CPU"); dets="rust($N) $DETS"
-  rust "$W/peer"; timed "${RUST[@]}"; sub+=("$WALL"); subc+=("$CPU"); dets="$dets, rust($M) $DETS"
+  rust "$W/peer" --preset paper; timed "${RUST[@]}"; sub+=("$WALL"); subc+=("$CPU"); dets="$dets, rust paper($M) $DETS"
+  if [ "$r" -le "${NUMPY_REPEATS:-1}" ]; then
+    timed env OMP_NUM_THREADS=1 "$PY" benches/project/numpy_project.py "$W/peer"; numpy+=("$WALL"); numpyc+=("$CPU"); ndets="numpy($M) $DETS"
+  fi
 done
+dets="$dets, $ndets"
 rust "$S"; timed "${RUST[@]}"; ALLW=$WALL; ALLC=$CPU; dets="$dets, rust($NALL) $DETS"
-for _ in $(seq "${NUMPY_REPEATS:-1}"); do
-  timed env OMP_NUM_THREADS=1 "$PY" benches/project/numpy_project.py "$W/peer"; numpy+=("$WALL"); numpyc+=("$CPU"); dets="$dets, numpy($M) $DETS"
-done
 # Metrics against the simulator's ground truth (separate from the timed runs).
 "$B" project --cameras "$S/cameras/colmap" --masks "$W/run/masks" --cloud "$S/sfm/cloud.ply" \
   --gt "$S/gt/annotations" -o "$W/dets.json" --json > "$W/metrics.json"
@@ -116,16 +123,17 @@ OUT=benches/project/results-$(date +%F).md
   echo "Input: \`fruitcloud simulate --cameras --masks-only --seed $SEED --resolution $RES\` with"
   echo "\`[simulate.sfm] spacing_m = $SP, max_points = $P\` ($NALL photos, $NPTS SfM points). $RENDER."
   echo "Timed: \`fruitcloud project --cameras sim/cameras/colmap --masks run/masks --cloud sim/sfm/cloud.ply -o dets.json --json\`"
-  echo "(paper preset, published 6-feature FP SVM; run/masks = the first $N photos' masks, the other $((NALL - N)) cameras"
-  echo "counted skips); peer: \`numpy_project.py peer/\` (OMP_NUM_THREADS=1) on every $((N / M))-th of those photos' masks, and"
-  echo "the same CLI on the same subset. All $NALL photos (one run): $ALLW s wall, $ALLC CPU s."
+  echo "(the default: transfer preset, view-share filter; run/masks = the first $N photos' masks, the other $((NALL - N)) cameras"
+  echo "counted skips); peer: \`numpy_project.py peer/\` (OMP_NUM_THREADS=1; paper settings, published SVM) on every $((N / M))-th"
+  echo "of those photos' masks, beside the same CLI with \`--preset paper\` (the peer's algorithm) on the same subset."
+  echo "All $NALL photos (one run, default): $ALLW s wall, $ALLC CPU s."
   echo
-  echo "| photos | points | rust wall s | rust CPU s | peer photos | rust wall s (peer's photos) | rust CPU s (peer's photos) | numpy wall s | numpy CPU s | wall ratio | CPU ratio | cores |"
+  echo "| photos | points | rust wall s | rust CPU s | peer photos | rust paper wall s (peer's photos) | rust paper CPU s (peer's photos) | numpy wall s | numpy CPU s | wall ratio | CPU ratio | cores |"
   echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
   echo "| $N | $NPTS | $R | $RC | $M | $RS | $RSC | $NP | $NPC | $(echo "$NP / $RS" | bc -l | cut -c1-5) | $(echo "$NPC / $RSC" | bc -l | cut -c1-5) | $(nproc) |"
   echo
   echo "runs (wall/CPU s): rust($N) $(paste -d/ <(printf '%s\n' "${full[@]}") <(printf '%s\n' "${fullc[@]}") | tr '\n' ' ');"
-  echo "rust($M) $(paste -d/ <(printf '%s\n' "${sub[@]}") <(printf '%s\n' "${subc[@]}") | tr '\n' ' ');"
+  echo "rust paper($M) $(paste -d/ <(printf '%s\n' "${sub[@]}") <(printf '%s\n' "${subc[@]}") | tr '\n' ' ');"
   echo "numpy($M) $(paste -d/ <(printf '%s\n' "${numpy[@]}") <(printf '%s\n' "${numpyc[@]}") | tr '\n' ' ')."
   echo "Load before each run (1-min load average / runnable processes at nice ≤ 0 / at nice > 0): ${LOADS[*]}."
   echo "Detections (before FP -> after): $dets."

@@ -8,7 +8,8 @@
 #   benches/project/transfer.sh [WORK_DIR=/tmp/fc-transfer]
 # Env: TREES (1), SEEDS ("1 2 3": the base scene's seeds; shifted scenes use the first),
 # SCENES (all; a space-separated subset of the names below), SIM_ONLY (1: simulate only), REUSE
-# (1: keep the runs already in WORK_DIR), FRUITCLOUD (the binary; default
+# (1: keep the runs already in WORK_DIR), OUT_MD (benches/project/transfer-results.md: where the
+# tables go; a subset run can write elsewhere), FRUITCLOUD (the binary; default
 # $CARGO_TARGET_DIR/release/fruitcloud, built here), KEEP (1 keeps WORK_DIR).
 # Scenes are rendered masks-only (`simulate --cameras --masks-only`: same masks, cameras and SfM
 # cloud as the full render, no RGB) to keep the suite to minutes on 2 cores.
@@ -30,8 +31,10 @@ FIRST=${SEEDS%% *}
 SCENE_LIST=()
 for s in $SEEDS; do SCENE_LIST+=("base_s$s|$s|640x427|"); done
 SCENE_LIST+=(
+  "res640|$FIRST|640x427|[simulate.sfm]\nspacing_m = 0.006"
   "res1280|$FIRST|1280x853|"
   "res2592|$FIRST|2592x1728|[simulate.sfm]\nspacing_m = 0.006"
+  "res5184|$FIRST|5184x3456|[simulate.sfm]\nspacing_m = 0.006"
   "spacing011|$FIRST|640x427|[simulate.cameras]\nspacing_m = 0.11"
   "spacing044|$FIRST|640x427|[simulate.cameras]\nspacing_m = 0.44"
   "one_pitch|$FIRST|640x427|[simulate.cameras]\npitches_deg = [0.0]\nspacing_m = 0.11"
@@ -92,14 +95,19 @@ for entry in "${SCENE_LIST[@]}"; do
 done
 
 [ "${SIM_ONLY:-0}" = 1 ] && exit 0
-"$PY" - "$W" "$TREES" "${NAMES[@]}" > benches/project/transfer-results.md <<'PYEOF'
+# The hand-written "## Reading" section (to the end of the file) survives a rerun as it was:
+# update it by hand.
+OUTMD=${OUT_MD:-benches/project/transfer-results.md}
+READING=$(mktemp)
+sed -n '/^## Reading/,$p' "$OUTMD" > "$READING" 2>/dev/null || true
+"$PY" - "$W" "$TREES" "${NAMES[@]}" > "$OUTMD" <<'PYEOF'
 import json, os, re, subprocess, sys, datetime
 W, trees, names = sys.argv[1], sys.argv[2], sys.argv[3:]
 J = lambda n: json.load(open(os.path.join(W, n)))
 tags = ["default", "paper_none", "paper_pub6", "reference_none", "reference_pub6", "transfer"]
 print(f"# P7 domain-shift suite — {datetime.date.today()} (benches/project/transfer.sh)\n")
 print(f"Scenes: `fruitcloud simulate --cameras --masks-only --trees {trees}` with the settings of each row")
-print("(`[simulate.*]` TOML in the script; everything else at the simulator's defaults: 640×427,")
+print("(`--resolution` where the settings start with one, `[simulate.*]` TOML in the script; everything else at the simulator's defaults: 640×427,")
 print("0.22 m spacing, 6 pitches, SfM voxel 3.5 mm and noise 2 mm, miss 0.04 / merge 0.3 / 1 false")
 print("blob per photo, scores near 0.995). Metrics: `fruitcloud project --gt` (TP = detection with > 50 %")
 print("of its points in one truth box, one per fruit; DR = fruits hit / fruits).\n")
@@ -110,6 +118,9 @@ for n in names:
     d = J(f"{n}.default.sum.json")
     cfg = " ".join(l for l in open(os.path.join(W, f"{n}.toml")).read().splitlines() if l.strip() and l != "write_txt = false")
     cfg = "defaults" if cfg == "[simulate.sfm]" else re.sub(r"^\[simulate\.sfm\] (?=\[)", "", cfg).replace("|", "/")
+    res = p.get("resolution", [640, 427])
+    if res != [640, 427]:
+        cfg = f"{res[0]}×{res[1]}" + ("" if cfg == "defaults" else f"; {cfg}")
     print(f"| {n} | {cfg.strip()} | {p['photos']} | {p['sfm_points']} | {J(f'{n}.paper_none.sum.json')['metrics']['fruits']} | {d['provenance']} + {d['fp_model']} |")
 print("\n## F1 / R / P / DR per scene and variant\n")
 print("Each cell: F1 (R / P / DR). `default` = `fruitcloud project` without --preset/--fp-model; `transfer`")
@@ -154,5 +165,7 @@ up = subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
 print(f"\nCommand: `benches/project/transfer.sh` on a shared, loaded machine ({up}); simulate seconds per scene: "
       + ", ".join(f"{n} {open(os.path.join(W, n + '.simtime')).read().strip()}" for n in names if os.path.exists(os.path.join(W, n + '.simtime'))) + ".")
 PYEOF
-cat benches/project/transfer-results.md
+if [ -s "$READING" ]; then { echo; cat "$READING"; } >> "$OUTMD"; fi
+rm -f "$READING"
+cat "$OUTMD"
 [ -n "${KEEP:-}" ] || rm -rf "$W"
