@@ -543,3 +543,97 @@ fn view_share_filter_drops_the_detections_under_its_threshold() {
     assert!(filtered.features.iter().all(|f| f.view_share >= t));
     assert!(filtered.removed.iter().all(|(_, f)| f.view_share < t));
 }
+
+/// FNV-1a over the bytes.
+fn fnv(h: &mut u64, bytes: &[u8]) {
+    for &b in bytes {
+        *h ^= u64::from(b);
+        *h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+}
+
+/// The paper and reference presets and the published 6-feature SVM are fixed methods that the
+/// transfer work (issue 18) must leave as they were: on a fixed scene with segmenter errors
+/// (misses, false blobs, spread scores), each preset with and without the published SVM gives
+/// the pinned counts and digest (every detection's points, views and score, and its six SVM
+/// features to 9 significant digits), pinned from main at cd516ba; the model file is pinned by
+/// its bytes. A change of these pins is a change of the published methods: say so.
+#[test]
+fn paper_and_reference_presets_and_the_published_svm_are_pinned() {
+    let s = scene::build(&SceneConfig {
+        nx: 6,
+        nz: 4,
+        n_cameras: 9,
+        seed: 3,
+        ..SceneConfig::default()
+    })
+    .unwrap();
+    let e = scene::SegmenterErrors {
+        miss_rate: 0.15,
+        fp_per_photo: 4.0,
+        ..scene::SegmenterErrors::default()
+    };
+    let mut m = MemoryMasks::default();
+    for (c, mask) in s.cameras.iter().zip(s.render_masks_with_errors(&e)) {
+        m.masks.insert(c.stem().to_string(), mask);
+    }
+    let m6 = default_fp_model();
+    let mut got = Vec::new();
+    for (name, cfg) in [
+        ("paper", ProjectConfig::paper()),
+        ("reference", ProjectConfig::reference()),
+    ] {
+        for (fp, model) in [("none", None), ("published", Some(&m6))] {
+            let r = project_masks(&s.cloud, &s.cameras, &m, &cfg, model, &|_| {}).unwrap();
+            let mut h = 0xcbf2_9ce4_8422_2325u64;
+            for (d, f) in r.detections.iter().zip(&r.features) {
+                for &p in &d.point_indices {
+                    fnv(&mut h, &p.to_le_bytes());
+                }
+                fnv(&mut h, &d.n_views.to_le_bytes());
+                for x in [
+                    d.score,
+                    f.p,
+                    f.v,
+                    f.psi,
+                    f.max_score,
+                    f.mean_detections,
+                    f.v_per_p,
+                ] {
+                    fnv(&mut h, format!("{x:.8e} ").as_bytes());
+                }
+            }
+            let sm = &r.summary;
+            got.push(format!(
+                "{name}/{fp}: instances {} below {} new {} merged {} unified {} small {} split {} \
+                 before_fp {} detections {} digest {h:016x}",
+                sm.instances,
+                sm.instances_below_score,
+                sm.new_detections,
+                sm.merged,
+                sm.unified,
+                sm.dropped_small,
+                sm.split,
+                sm.before_fp,
+                sm.detections
+            ));
+        }
+    }
+    let mut hm = 0xcbf2_9ce4_8422_2325u64;
+    fnv(&mut hm, include_bytes!("../src/models/p7_fp_svm6.json"));
+    got.push(format!("p7_fp_svm6.json {hm:016x}"));
+    assert_eq!(got, PINNED, "{got:#?}");
+}
+
+/// The pins of [`paper_and_reference_presets_and_the_published_svm_are_pinned`].
+const PINNED: [&str; 5] = [
+    "paper/none: instances 216 below 0 new 43 merged 157 unified 0 small 3 split 0 before_fp 36 \
+     detections 36 digest 3776296987526f7e",
+    "paper/published: instances 216 below 0 new 43 merged 157 unified 0 small 3 split 0 \
+     before_fp 36 detections 24 digest cbd2f0b5d5b70d8d",
+    "reference/none: instances 216 below 159 new 22 merged 34 unified 0 small 0 split 0 \
+     before_fp 22 detections 22 digest 320ea8ccef51c88c",
+    "reference/published: instances 216 below 159 new 22 merged 34 unified 0 small 0 split 0 \
+     before_fp 22 detections 15 digest 129ca0cf0e3d333a",
+    "p7_fp_svm6.json 2f22cf20eb360c64",
+];
