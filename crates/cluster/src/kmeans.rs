@@ -148,7 +148,15 @@ fn lloyd(points: &[[f64; 3]], centroids: &mut [[f64; 3]], labels: &mut [u32]) ->
     (iterations, inertia)
 }
 
-/// [`lloyd`] for `K == centroids.len()` known at compile time.
+/// [`lloyd`] for `K == centroids.len()` known at compile time, with the same results bit for
+/// bit in less work:
+/// - the assignment is branchless (`d < bd` selects, so ties and NaN go as in [`lloyd`]);
+/// - the sums of the new clusters are taken in a second pass over the labels, and only when
+///   another iteration follows (the last iteration's sums were never used). Each cluster's sum
+///   still adds its points in point order from +0.0; the other clusters' points add an exact
+///   +0.0, which changes no sum (a sum that starts at +0.0 is never −0.0);
+/// - the inertia is summed once, after the last iteration, over the same `d2(p, c_label)` values
+///   in the same point order as [`lloyd`] sums its `bd`.
 fn lloyd_fixed<const K: usize>(
     points: &[[f64; 3]],
     centroids: &mut [[f64; 3]],
@@ -157,33 +165,34 @@ fn lloyd_fixed<const K: usize>(
     let mut cen = [[0.0f64; 3]; K];
     cen.copy_from_slice(centroids);
     let mut iterations = 0;
-    let inertia = loop {
+    loop {
         iterations += 1;
         let mut changed = false;
-        let mut inertia = 0.0;
-        let mut sums = [[0.0f64; 3]; K];
-        let mut counts = [0usize; K];
         for (l, p) in labels.iter_mut().zip(points) {
-            let mut best = 0usize;
+            let mut best = 0u32;
             let mut bd = d2(p, &cen[0]);
             for (j, c) in cen.iter().enumerate().skip(1) {
                 let d = d2(p, c);
-                if d < bd {
-                    bd = d;
-                    best = j;
-                }
+                let closer = d < bd;
+                bd = if closer { d } else { bd };
+                best = if closer { j as u32 } else { best };
             }
-            inertia += bd;
-            changed |= *l != best as u32;
-            *l = best as u32;
-            let s = &mut sums[best];
-            s[0] += p[0];
-            s[1] += p[1];
-            s[2] += p[2];
-            counts[best] += 1;
+            changed |= *l != best;
+            *l = best;
         }
         if !changed || iterations >= MAX_ITER {
-            break inertia;
+            break;
+        }
+        let mut sums = [[0.0f64; 3]; K];
+        let mut counts = [0usize; K];
+        for (&l, p) in labels.iter().zip(points) {
+            for (j, s) in sums.iter_mut().enumerate() {
+                let mine = l == j as u32;
+                s[0] += if mine { p[0] } else { 0.0 };
+                s[1] += if mine { p[1] } else { 0.0 };
+                s[2] += if mine { p[2] } else { 0.0 };
+            }
+            counts[l as usize] += 1;
         }
         for j in 0..K {
             if counts[j] > 0 {
@@ -191,7 +200,11 @@ fn lloyd_fixed<const K: usize>(
                 cen[j] = [sums[j][0] / c, sums[j][1] / c, sums[j][2] / c];
             }
         }
-    };
+    }
+    let inertia = labels
+        .iter()
+        .zip(points)
+        .fold(0.0f64, |acc, (&l, p)| acc + d2(p, &cen[l as usize]));
     centroids.copy_from_slice(&cen);
     (iterations, inertia)
 }

@@ -12,7 +12,7 @@
 //! `detection_id` columns, byte-identical to writing the merged cloud in one piece.
 //!
 //! Memory: one chunk of input plus the kept points (and, for the labelled cloud, one chunk of
-//! output); no stage holds a neighbour matrix (SOR and DBSCAN query a k-d tree / grid per point).
+//! output and up to three chunks of input decoded ahead by a second thread); no stage holds a neighbour matrix (SOR and DBSCAN query a k-d tree / grid per point).
 
 use crate::filter::{FilterConfig, ReflectanceHistogram, ThresholdMode, reflectance_mask};
 use crate::pipeline::{self, DetectConfig, DetectOutput};
@@ -278,31 +278,35 @@ pub fn write_labelled(
     let mut base = 0u64;
     let mut written = 0u64;
     for (f, p) in pre.paths.iter().enumerate() {
-        let mut reader = open(p)?;
         let mut n_file = 0u64;
-        loop {
-            let chunk = reader.read_chunk(chunk_points)?;
-            if chunk.is_empty() {
-                break;
-            }
-            let n = chunk.len();
-            let start = base + n_file;
-            let mut cid = vec![-1i32; n];
-            let mut did = vec![-1.0f64; n];
-            while k < pre.index.len() && u64::from(pre.index[k]) < start + n as u64 {
-                let j = (u64::from(pre.index[k]) - start) as usize;
-                cid[j] = out.cluster_ids[k];
-                did[j] = f64::from(out.detection_ids[k]);
-                k += 1;
-            }
-            let mut c = conform(chunk, &schema, several.then_some(f as u16));
-            c.cluster_id = Some(cid);
-            c.set_extra("detection_id", did);
-            writer.write_chunk(&c)?;
-            n_file += n as u64;
-            written += n as u64;
-            progress(written);
-        }
+        // The next chunks are decoded while this one is labelled, encoded and written.
+        io::read_ahead(
+            || io::open_reader(p, None),
+            |_| chunk_points,
+            |_, chunk| {
+                if chunk.is_empty() {
+                    return Ok(());
+                }
+                let n = chunk.len();
+                let start = base + n_file;
+                let mut cid = vec![-1i32; n];
+                let mut did = vec![-1.0f64; n];
+                while k < pre.index.len() && u64::from(pre.index[k]) < start + n as u64 {
+                    let j = (u64::from(pre.index[k]) - start) as usize;
+                    cid[j] = out.cluster_ids[k];
+                    did[j] = f64::from(out.detection_ids[k]);
+                    k += 1;
+                }
+                let mut c = conform(chunk, &schema, several.then_some(f as u16));
+                c.cluster_id = Some(cid);
+                c.set_extra("detection_id", did);
+                writer.write_chunk(&c)?;
+                n_file += n as u64;
+                written += n as u64;
+                progress(written);
+                Ok::<(), Error>(())
+            },
+        )?;
         if n_file != pre.file_points[f] {
             return Err(Error::Parameter(format!(
                 "{}: {} points now, {} when it was first read (changed during the run?)",
@@ -314,6 +318,39 @@ pub fn write_labelled(
         base += n_file;
     }
     writer.finish()?;
+    Ok(())
+}
+
+/// Writes the points of `pre` that passed the reflectance threshold (the loosest value of an
+/// adaptive one: every point the pipeline saw) with the `cluster_id` and `detection_id` columns
+/// of `out` and an `input_index` column (the point's index in the merged input, which joins it
+/// back to the input files) to `dst` (format by extension, written atomically). The points that
+/// fail the threshold would all read −1 / −1 in [`write_labelled`]'s cloud: this is that cloud
+/// without them (a few per cent of the input on an orchard row), from memory, no second read.
+pub fn write_labelled_kept(
+    pre: &Prefiltered,
+    out: &DetectOutput,
+    dst: &Path,
+    options: &WriteOptions,
+) -> Result<()> {
+    if out.cluster_ids.len() != pre.index.len() || out.detection_ids.len() != pre.index.len() {
+        return Err(Error::Parameter(format!(
+            "{} cluster ids for {} kept points: not the output of detect_prefiltered on these inputs",
+            out.cluster_ids.len(),
+            pre.index.len()
+        )));
+    }
+    let mut c = pre.cloud.clone();
+    c.cluster_id = Some(out.cluster_ids.clone());
+    c.set_extra(
+        "detection_id",
+        out.detection_ids.iter().map(|&d| f64::from(d)).collect(),
+    );
+    c.set_extra(
+        "input_index",
+        pre.index.iter().map(|&i| f64::from(i)).collect(),
+    );
+    io::write_with_options(dst, &c, None, options)?;
     Ok(())
 }
 

@@ -54,6 +54,11 @@ pub struct Args {
     /// Do not write the cloud with cluster ids.
     #[arg(long)]
     no_cloud: bool,
+    /// Points of the cloud with cluster ids: all (every input point, −1 where filtered out) or
+    /// kept (only the points that passed the reflectance threshold, with an `input_index`
+    /// column that joins them back to the input: a few per cent of the bytes, no second read).
+    #[arg(long, value_name = "all|kept", default_value = "all")]
+    cloud_points: String,
     /// Points read per chunk (memory: one chunk plus the points that pass the reflectance
     /// threshold; default 65536).
     #[arg(long, value_name = "N")]
@@ -109,6 +114,11 @@ pub fn run(args: Args) -> Result<()> {
         ),
     };
 
+    let kept_only = match args.cloud_points.as_str() {
+        "all" => false,
+        "kept" => true,
+        other => anyhow::bail!("--cloud-points {other:?}: expected all or kept"),
+    };
     // Streaming: the reflectance threshold runs while the files are read in chunks, and only the
     // points that pass are held (cluster::stream); the labelled cloud is a second streaming pass.
     let chunk = args.chunk_points.unwrap_or(cluster::stream::CHUNK_POINTS);
@@ -138,7 +148,16 @@ pub fn run(args: Args) -> Result<()> {
         _ => pointcloud::detection::write_json(&det_path, &out.detections)?,
     }
     let mut outputs = json!({ "detections": det_path });
-    if !args.no_cloud {
+    if !args.no_cloud && kept_only {
+        cluster::stream::write_labelled_kept(
+            &pre,
+            &out,
+            &cloud_path,
+            &pointcloud::io::WriteOptions::default(),
+        )
+        .with_context(|| format!("writing {}", cloud_path.display()))?;
+        outputs["cloud"] = json!(cloud_path);
+    } else if !args.no_cloud {
         let bar = crate::common::progress(pre.n_input().max(1), "writing");
         cluster::stream::write_labelled(
             &pre,

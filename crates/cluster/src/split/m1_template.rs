@@ -156,6 +156,7 @@ fn rasterise(uv: &[(f64, f64)], refl: &[f32], cfg: &M1Config, pad: usize) -> Ima
 /// arranged: the vertical pass runs row by row over whole rows (contiguous, vectorisable), and
 /// empty rows are skipped.
 fn convolve(img: &Image, k: &[f64]) -> Image {
+    const LANES: usize = 8;
     let (w, h) = (img.w, img.h);
     let s = k.len();
     let off = s / 2;
@@ -170,13 +171,29 @@ fn convolve(img: &Image, k: &[f64]) -> Image {
         }
         row_used[y] = true;
         let out = &mut tmp[y * w..(y + 1) * w];
-        for (x, o) in out.iter_mut().enumerate() {
+        let mut x = 0;
+        while x < w {
+            if x + LANES <= w && taps(x, w) == (0, s) && taps(x + LANES - 1, w) == (0, s) {
+                // LANES outputs with every tap in range at once: the same sums in the same
+                // order per output, as independent chains (not one add after another).
+                let mut acc = [0.0f64; LANES];
+                for (j, &kv) in k.iter().enumerate() {
+                    let src = &row[x + off - j..x + off - j + LANES];
+                    for (a, &r) in acc.iter_mut().zip(src) {
+                        *a += kv * r;
+                    }
+                }
+                out[x..x + LANES].copy_from_slice(&acc);
+                x += LANES;
+                continue;
+            }
             let (j0, j1) = taps(x, w);
             let mut acc = 0.0;
             for (j, kv) in k.iter().enumerate().take(j1).skip(j0) {
                 acc += kv * row[x + off - j];
             }
-            *o = acc;
+            out[x] = acc;
+            x += 1;
         }
     }
     let mut out = vec![0.0; w * h];
@@ -297,42 +314,47 @@ fn h_maxima_transform(img: &Image, h: f64) -> Image {
     Image { w, h: hgt, v: m }
 }
 
-/// Number of 8-connected regional maxima with a positive value.
+/// Number of 8-connected regional maxima with a positive value. (Pixels are visited by their
+/// coordinates, the flood's stack holds coordinates: no division per pixel.)
 fn regional_maxima(img: &Image) -> u32 {
-    let (w, h) = (img.w as isize, img.h as isize);
-    let mut seen = vec![false; img.v.len()];
+    let (w, h) = (img.w, img.h);
+    let v = &img.v;
+    let mut seen = vec![false; v.len()];
     let mut count = 0;
-    let mut stack = Vec::new();
-    for start in 0..img.v.len() {
-        if seen[start] || img.v[start] <= 0.0 {
-            continue;
-        }
-        let val = img.v[start];
-        let mut is_max = true;
-        stack.clear();
-        stack.push(start);
-        seen[start] = true;
-        while let Some(p) = stack.pop() {
-            let (px, py) = ((p % img.w) as isize, (p / img.w) as isize);
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let (x, y) = (px + dx, py + dy);
-                    if (dx == 0 && dy == 0) || x < 0 || y < 0 || x >= w || y >= h {
-                        continue;
-                    }
-                    let q = (y * w + x) as usize;
-                    let v = img.v[q];
-                    if v > val {
-                        is_max = false;
-                    } else if v == val && !seen[q] {
-                        seen[q] = true;
-                        stack.push(q);
+    let mut stack: Vec<(usize, usize)> = Vec::new();
+    for y0 in 0..h {
+        for x0 in 0..w {
+            let start = y0 * w + x0;
+            if seen[start] || v[start] <= 0.0 {
+                continue;
+            }
+            let val = v[start];
+            let mut is_max = true;
+            stack.clear();
+            stack.push((x0, y0));
+            seen[start] = true;
+            while let Some((px, py)) = stack.pop() {
+                let (xa, xb) = (px.saturating_sub(1), (px + 1).min(w - 1));
+                let (ya, yb) = (py.saturating_sub(1), (py + 1).min(h - 1));
+                for y in ya..=yb {
+                    for x in xa..=xb {
+                        if x == px && y == py {
+                            continue;
+                        }
+                        let q = y * w + x;
+                        let u = v[q];
+                        if u > val {
+                            is_max = false;
+                        } else if u == val && !seen[q] {
+                            seen[q] = true;
+                            stack.push((x, y));
+                        }
                     }
                 }
             }
-        }
-        if is_max {
-            count += 1;
+            if is_max {
+                count += 1;
+            }
         }
     }
     count

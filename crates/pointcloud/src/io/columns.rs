@@ -487,6 +487,8 @@ pub(crate) struct RowBuilder {
     cols: Vec<Col>,
     extra_slot: Vec<usize>,
     origin: Option<[f64; 3]>,
+    /// Column buffers of [`RowBuilder::push_columns_with`].
+    scratch: [Vec<f64>; 3],
     /// The cloud being filled (schema set at construction).
     pub cloud: PointCloud,
 }
@@ -543,6 +545,7 @@ impl RowBuilder {
             cols,
             extra_slot,
             origin,
+            scratch: Default::default(),
             cloud,
         }
     }
@@ -609,45 +612,79 @@ impl RowBuilder {
     /// the per-value dispatch.
     pub(crate) fn push_columns(&mut self, vals: &[f64], n: usize) {
         debug_assert_eq!(vals.len(), self.cols.len() * n);
+        self.push_columns_with(n, |j, out| out.copy_from_slice(&vals[j * n..(j + 1) * n]));
+    }
+
+    /// [`RowBuilder::push_columns`] with the values of column `j` written by `fill(j, out)`
+    /// into `out` (`n` values) when they are needed: a reader decodes straight from its records,
+    /// one column (three for positions and colour) at a time in scratch buffers of `n` values
+    /// that stay in cache, instead of a whole block of f64 columns.
+    pub(crate) fn push_columns_with(&mut self, n: usize, mut fill: impl FnMut(usize, &mut [f64])) {
         if n == 0 {
             return;
         }
-        let col = |j: usize| &vals[j * n..(j + 1) * n];
+        let mut scratch = std::mem::take(&mut self.scratch);
+        for s in scratch.iter_mut() {
+            s.clear();
+            s.resize(n, 0.0);
+        }
         let find = |want: &Col| self.cols.iter().position(|c| c == want);
         let (jx, jy, jz) = (find(&Col::X), find(&Col::Y), find(&Col::Z));
-        let xyz_of = |i: usize| {
-            [jx, jy, jz].map(|j| match j {
-                Some(j) => vals[j * n + i],
-                None => 0.0,
-            })
-        };
+        {
+            let [sx, sy, sz] = &mut scratch;
+            for (j, s) in [(jx, &mut *sx), (jy, &mut *sy), (jz, &mut *sz)] {
+                match j {
+                    Some(j) => fill(j, s),
+                    None => s.fill(0.0),
+                }
+            }
+        }
         let o = match self.origin {
             Some(o) => o,
             None => {
-                let o = choose_origin(xyz_of(0));
+                let o = choose_origin([scratch[0][0], scratch[1][0], scratch[2][0]]);
                 self.origin = Some(o);
                 self.cloud.origin = o;
                 o
             }
         };
         let c = &mut self.cloud;
-        let (fx, fy, fz) = (jx.map(&col), jy.map(&col), jz.map(&col));
-        c.xyz.extend((0..n).map(|i| {
-            let g = |f: Option<&[f64]>| f.map_or(0.0, |v| v[i]);
-            [
-                (g(fx) - o[0]) as f32,
-                (g(fy) - o[1]) as f32,
-                (g(fz) - o[2]) as f32,
-            ]
-        }));
-        if let Some(v) = c.rgb.as_mut() {
+        {
+            let [sx, sy, sz] = &scratch;
+            c.xyz.extend(
+                sx.iter().zip(sy).zip(sz).map(|((&x, &y), &z)| {
+                    [(x - o[0]) as f32, (y - o[1]) as f32, (z - o[2]) as f32]
+                }),
+            );
+        }
+        if c.rgb.is_some() {
             let (r, g, b) = (find(&Col::Red), find(&Col::Green), find(&Col::Blue));
-            let (r, g, b) = (r.map(&col), g.map(&col), b.map(&col));
-            let ch = |f: Option<&[f64]>, i: usize| f.map_or(0, |v| to_u8(v[i]));
-            v.extend((0..n).map(|i| [ch(r, i), ch(g, i), ch(b, i)]));
+            let [sr, sg, sb] = &mut scratch;
+            for (j, s) in [(r, &mut *sr), (g, &mut *sg), (b, &mut *sb)] {
+                match j {
+                    Some(j) => fill(j, s),
+                    None => s.fill(0.0),
+                }
+            }
+            let v = c.rgb.as_mut().expect("column");
+            // (A channel that is absent reads 0.0, and to_u8(0.0) = 0.)
+            v.extend(
+                sr.iter()
+                    .zip(sg.iter())
+                    .zip(sb.iter())
+                    .map(|((&r, &g), &b)| [to_u8(r), to_u8(g), to_u8(b)]),
+            );
         }
         for (j, cj) in self.cols.iter().enumerate() {
-            let x = col(j);
+            if matches!(
+                cj,
+                Col::X | Col::Y | Col::Z | Col::Red | Col::Green | Col::Blue | Col::Skip
+            ) {
+                continue;
+            }
+            let x = &mut scratch[0];
+            fill(j, x);
+            let x = &x[..];
             match cj {
                 Col::X | Col::Y | Col::Z | Col::Red | Col::Green | Col::Blue | Col::Skip => {}
                 Col::Reflectance => c
@@ -687,6 +724,7 @@ impl RowBuilder {
                 Col::Extra(_) => c.extra[self.extra_slot[j]].values.extend_from_slice(x),
             }
         }
+        self.scratch = scratch;
     }
 
     /// Takes the cloud built so far and starts a new, empty one with the same schema and origin.

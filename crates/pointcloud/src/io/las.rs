@@ -111,6 +111,43 @@ impl Eb {
     }
 }
 
+impl Eb {
+    /// [`Eb::get`] of the extra bytes at `base` of every `rec`-byte record of `buf`, appended to
+    /// `out` (one typed loop instead of a dispatch per value).
+    fn column(&self, buf: &[u8], rec: usize, base: usize, out: &mut Vec<f64>) {
+        let recs = buf.chunks_exact(rec);
+        let at = base + self.offset;
+        let known = matches!(self.ty, 1..=10);
+        if !known || base > rec || at + self.size > rec {
+            // (Eb::get: the bytes are missing or the type undocumented.)
+            out.extend(recs.map(|r| self.get(&r[base..])));
+            return;
+        }
+        let (scale, add) = (self.scale, self.add);
+        macro_rules! col {
+            ($t:ty, $n:expr) => {{
+                out.extend(recs.map(|r| {
+                    let mut a = [0u8; $n];
+                    a.copy_from_slice(&r[at..at + $n]);
+                    (<$t>::from_le_bytes(a) as f64) * scale + add
+                }))
+            }};
+        }
+        match self.ty {
+            1 => out.extend(recs.map(|r| f64::from(r[at]) * scale + add)),
+            2 => out.extend(recs.map(|r| f64::from(r[at] as i8) * scale + add)),
+            3 => col!(u16, 2),
+            4 => col!(i16, 2),
+            5 => col!(u32, 4),
+            6 => col!(i32, 4),
+            7 => col!(u64, 8),
+            8 => col!(i64, 8),
+            9 => col!(f32, 4),
+            _ => col!(f64, 8),
+        }
+    }
+}
+
 /// Parses the extra bytes descriptors of a VLR's data.
 fn parse_eb(data: &[u8]) -> Vec<Eb> {
     let mut out = Vec::new();
@@ -1119,7 +1156,8 @@ impl LasReader {
         self.points = points;
     }
 
-    /// Decodes uncompressed records of `self.buf`.
+    /// Decodes uncompressed records of `self.buf`, column by column (the values of
+    /// [`LasReader::push_point`] per record, without its per-point dispatch).
     fn decode_raw(&mut self, c: &mut PointCloud) {
         let l = self.layout;
         let buf = std::mem::take(&mut self.buf);
@@ -1133,10 +1171,74 @@ impl LasReader {
                 .any(|r| rgb(r).iter().any(|&v| v > 255));
             self.rgb_shift = Some(wide);
         }
-        for r in buf.chunks_exact(l.rec) {
+        let recs = || buf.chunks_exact(l.rec);
+        let o = self.origin;
+        c.xyz.extend(recs().map(|r| {
             let p = [0, 1, 2].map(|k| f64::from(le_i32(r, 4 * k)) * l.scale[k] + l.offset[k]);
-            let t = l.time_off.map_or(0.0, |o| le_f64(r, o));
-            self.push_point(c, p, le_u16(r, 12), rgb(r), t, &r[l.eb_off..]);
+            [
+                (p[0] - o[0]) as f32,
+                (p[1] - o[1]) as f32,
+                (p[2] - o[2]) as f32,
+            ]
+        }));
+        if !self.has_reflectance_eb
+            && let Some(v) = c.reflectance.as_mut()
+        {
+            v.extend(recs().map(|r| f32::from(le_u16(r, 12))));
+        }
+        if let Some(v) = c.rgb.as_mut() {
+            let shift = if self.rgb_shift == Some(true) { 8 } else { 0 };
+            let f = |x: u16| (x >> shift).min(255) as u8;
+            v.extend(recs().map(|r| rgb(r).map(f)));
+        }
+        if let Some(v) = c.time.as_mut() {
+            match l.time_off {
+                Some(t) => v.extend(recs().map(|r| le_f64(r, t))),
+                None => v.extend(recs().map(|_| 0.0)),
+            }
+        }
+        let mut x = Vec::new();
+        for (e, t) in &self.ebs {
+            x.clear();
+            e.column(&buf, l.rec, l.eb_off, &mut x);
+            match t {
+                Target::Reflectance => {
+                    if let Some(r) = c.reflectance.as_mut() {
+                        r.extend(x.iter().map(|&x| x as f32));
+                    }
+                }
+                Target::LaserId => c
+                    .laser_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&x| x.clamp(0.0, 255.0) as u8)),
+                Target::ReturnType => c
+                    .return_type
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&x| x.clamp(0.0, 255.0) as u8)),
+                Target::ScanId => c
+                    .scan_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&x| x.clamp(0.0, f64::from(u32::MAX)) as u32)),
+                Target::PassId => c
+                    .pass_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&x| x.clamp(0.0, 65535.0) as u16)),
+                Target::ClusterId => c
+                    .cluster_id
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&x| x as i32)),
+                Target::Label => c
+                    .label
+                    .as_mut()
+                    .expect("column")
+                    .extend(x.iter().map(|&x| x as i32)),
+                Target::Extra(k) => c.extra[*k].values.extend_from_slice(&x),
+            }
         }
         self.buf = buf;
     }
@@ -1582,15 +1684,11 @@ fn las_io(path: &Path, e: lascrate::Error) -> Error {
 fn round_half_away(x: f64) -> f64 {
     // Below 2⁵² the truncation through i64 and the fraction are exact.
     if x.abs() < 4_503_599_627_370_496.0 {
+        // Branchless (a data-dependent branch here mispredicts half the time): t ± 1 and t
+        // are exact, and at most one of the two corrections is 1.
         let t = (x as i64) as f64;
         let f = x - t;
-        if f >= 0.5 {
-            t + 1.0
-        } else if f <= -0.5 {
-            t - 1.0
-        } else {
-            t
-        }
+        t + f64::from(u8::from(f >= 0.5)) - f64::from(u8::from(f <= -0.5))
     } else {
         x.round()
     }
@@ -1657,7 +1755,146 @@ impl RawEncoder<'_> {
         Ok((lo, hi))
     }
 
+    /// Encodes the records of points `s..` into `out`, field by field over the task's points
+    /// (no per-point dispatch); the bytes of [`RawEncoder::encode_points`], which also gives the
+    /// error when a coordinate is out of range.
     fn encode_task(&self, s: usize, rec: usize, out: &mut [u8]) -> Result<([i32; 3], [i32; 3])> {
+        let c = self.chunk;
+        let m = out.len() / rec;
+        let limit_int = i32::MAX as u64;
+        let t = self.transforms;
+        let tr = [t.x, t.y, t.z];
+        let o = c.origin;
+        let xyz = &c.xyz[s..s + m];
+        let mut lo = [i32::MAX; 3];
+        let mut hi = [i32::MIN; 3];
+        for k in 0..3 {
+            let (off, scale) = (tr[k].offset, tr[k].scale);
+            let mut bad = false;
+            let (mut l, mut h) = (i32::MAX, i32::MIN);
+            for (b, p) in out.chunks_exact_mut(rec).zip(xyz) {
+                // round_half_away(x) as an integer: below 2⁵² the truncation is exact and so
+                // is t ± 1, so q is the rounded value whenever it is in range; anything else
+                // (NaN, beyond 2⁵², beyond ±i32::MAX) is `bad` and re-encoded point by point.
+                let x = (o[k] + f64::from(p[k]) - off) / scale;
+                let t = x as i64;
+                let f = x - t as f64;
+                let q = t
+                    .wrapping_add(i64::from(f >= 0.5))
+                    .wrapping_sub(i64::from(f <= -0.5));
+                bad |= !(x.abs() < 4_503_599_627_370_496.0) || q.unsigned_abs() > limit_int;
+                let q = q as i32;
+                l = l.min(q);
+                h = h.max(q);
+                b[4 * k..4 * k + 4].copy_from_slice(&q.to_le_bytes());
+            }
+            if bad {
+                return self.encode_points(s, rec, out);
+            }
+            lo[k] = l;
+            hi[k] = h;
+        }
+        // Fills the bytes at `at` of every record with `f(i)`.
+        macro_rules! put {
+            ($at:expr, $f:expr) => {{
+                let at = $at;
+                for (i, b) in out.chunks_exact_mut(rec).enumerate() {
+                    let v = $f(i);
+                    b[at..at + v.len()].copy_from_slice(&v);
+                }
+            }};
+        }
+        match &c.reflectance {
+            Some(r) => {
+                let r = &r[s..s + m];
+                put!(12, |i: usize| {
+                    (round_half_away(f64::from(r[i]) * 256.0).clamp(0.0, 65535.0) as u16)
+                        .to_le_bytes()
+                })
+            }
+            None => put!(12, |_| [0u8; 2]),
+        }
+        let user_data = |i: usize| c.laser_id.as_ref().map_or(0, |v| v[s + i]);
+        let source = |i: usize| c.pass_id.as_ref().map_or(0, |v| v[s + i]).to_le_bytes();
+        let time = |i: usize| c.time.as_ref().map_or(0.0, |v| v[s + i]).to_le_bytes();
+        let mut at = if self.extended {
+            // return 1 of 1; flags; class 0; user data; scan angle; source; time
+            put!(14, |i| [0x11, 0, 0, user_data(i), 0, 0]);
+            put!(20, source);
+            put!(22, time);
+            30
+        } else {
+            // return 1 of 1; class 0; scan angle rank 0; user data; source
+            put!(14, |i| [0x09, 0, 0, user_data(i)]);
+            put!(18, source);
+            if self.has_time_field {
+                put!(20, time);
+                28
+            } else {
+                20
+            }
+        };
+        if let Some(v) = &c.rgb {
+            let v = &v[s..s + m];
+            for ch in 0..3 {
+                put!(at + 2 * ch, |i: usize| (u16::from(v[i][ch]) * 257)
+                    .to_le_bytes());
+            }
+            at += 6;
+        }
+        fn col<T>(o: &Option<Vec<T>>, s: usize, m: usize) -> &[T] {
+            &o.as_ref().expect("column")[s..s + m]
+        }
+        for f in self.fields {
+            match *f {
+                Field::Reflectance => {
+                    let v = col(&c.reflectance, s, m);
+                    put!(at, |i: usize| v[i].to_le_bytes());
+                    at += 4;
+                }
+                Field::LaserId => {
+                    let v = col(&c.laser_id, s, m);
+                    put!(at, |i: usize| [v[i]]);
+                    at += 1;
+                }
+                Field::ReturnType => {
+                    let v = col(&c.return_type, s, m);
+                    put!(at, |i: usize| [v[i]]);
+                    at += 1;
+                }
+                Field::ScanId => {
+                    let v = col(&c.scan_id, s, m);
+                    put!(at, |i: usize| v[i].to_le_bytes());
+                    at += 4;
+                }
+                Field::PassId => {
+                    let v = col(&c.pass_id, s, m);
+                    put!(at, |i: usize| v[i].to_le_bytes());
+                    at += 2;
+                }
+                Field::ClusterId => {
+                    let v = col(&c.cluster_id, s, m);
+                    put!(at, |i: usize| v[i].to_le_bytes());
+                    at += 4;
+                }
+                Field::Label => {
+                    let v = col(&c.label, s, m);
+                    put!(at, |i: usize| v[i].to_le_bytes());
+                    at += 4;
+                }
+                Field::Extra(k) => {
+                    let v = &c.extra[k].values[s..s + m];
+                    put!(at, |i: usize| v[i].to_le_bytes());
+                    at += 8;
+                }
+            }
+        }
+        debug_assert_eq!(at, rec);
+        Ok((lo, hi))
+    }
+
+    /// [`RawEncoder::encode_task`] point by point: the error of the first point out of range.
+    fn encode_points(&self, s: usize, rec: usize, out: &mut [u8]) -> Result<([i32; 3], [i32; 3])> {
         let c = self.chunk;
         let limit = f64::from(i32::MAX);
         let t = self.transforms;
@@ -1764,8 +2001,9 @@ impl CloudWriter for LasWriter {
             let mut start = 0;
             while start < chunk.len() {
                 let n = block.min(chunk.len() - start);
-                r.buf.clear();
+                // Every byte of the records is written by the encoder: no zeroing.
                 r.buf.resize(n * rec, 0);
+                r.buf.truncate(n * rec);
                 let (lo, hi) = enc.encode(start, &mut r.buf)?;
                 for k in 0..3 {
                     r.min[k] = r.min[k].min(lo[k]);
@@ -1776,7 +2014,7 @@ impl CloudWriter for LasWriter {
                     .map_err(|e| Error::io(&self.path, e))?;
                 start += n;
             }
-            r.buf.clear();
+            // (The buffer keeps its length: the next block overwrites it.)
             self.written += chunk.len() as u64;
             return Ok(());
         }

@@ -13,8 +13,9 @@
 //! ## Streaming
 //! [`open_reader`] gives a [`CloudReader`] that yields the file in chunks of at most a given number
 //! of points; [`create_writer`] a [`CloudWriter`] that takes chunks. [`convert`] chains the two
-//! with a progress callback, so converting a LAS or PLY file of any size holds one chunk in memory
-//! (MAT output, and TXT input, whose point count is not known up front, hold the whole cloud).
+//! with a progress callback, so converting a LAS or PLY file of any size holds a few chunks in memory
+//! (the one being written and up to three decoded ahead by a second thread, [`read_ahead`]; MAT
+//! output, and TXT input, whose point count is not known up front, hold the whole cloud).
 //! [`read`] and [`write`] are the whole-cloud forms.
 //!
 //! ## Metadata
@@ -224,6 +225,53 @@ pub fn write_with_options(
     w.finish()
 }
 
+/// Chunks a [`read_ahead`] reader may decode ahead of their consumer.
+const READ_AHEAD_CHUNKS: usize = 2;
+
+/// Reads the reader that `open` opens on a second thread, chunk after chunk of
+/// `max_points(len_hint)` points, and calls `f(len_hint, chunk)` on each here, the final empty
+/// chunk (which carries the schema) included: the reading overlaps whatever `f` does
+/// (encoding, writing). Stops at the first error of `open`, of the reader or of `f` and returns
+/// it. The chunks and their order are those of calling [`CloudReader::read_chunk`] in a loop.
+pub fn read_ahead<E: From<Error>>(
+    open: impl FnOnce() -> Result<Box<dyn CloudReader>> + Send,
+    max_points: impl FnOnce(Option<u64>) -> usize + Send,
+    mut f: impl FnMut(Option<u64>, PointCloud) -> std::result::Result<(), E>,
+) -> std::result::Result<(), E> {
+    type Msg = Result<(Option<u64>, PointCloud)>;
+    std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Msg>(READ_AHEAD_CHUNKS);
+        scope.spawn(move || {
+            let mut reader = match open() {
+                Ok(r) => r,
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    return;
+                }
+            };
+            let hint = reader.len_hint();
+            let max = max_points(hint);
+            loop {
+                let chunk = reader.read_chunk(max);
+                let stop = !matches!(&chunk, Ok(c) if !c.is_empty());
+                // A closed channel: the consumer stopped (its error is returned).
+                if tx.send(chunk.map(|c| (hint, c))).is_err() || stop {
+                    break;
+                }
+            }
+        });
+        for msg in rx {
+            let (hint, chunk) = msg?;
+            let last = chunk.is_empty();
+            f(hint, chunk)?;
+            if last {
+                break;
+            }
+        }
+        Ok(())
+    })
+}
+
 /// Points per chunk of [`convert`].
 pub const CONVERT_CHUNK_POINTS: usize = 1 << 16;
 
@@ -251,23 +299,43 @@ pub fn convert(
         Some(f) => f,
         None => Format::from_path(output)?,
     };
-    let mut reader = open_reader(input, from)?;
-    let total = reader.len_hint();
-    let first = reader.read_chunk(match total {
-        Some(_) => CONVERT_CHUNK_POINTS,
-        None => usize::MAX,
-    })?;
-    let columns = first.column_names();
-    let Some(total) = total else {
-        // Unknown count (text): the whole cloud is in `first` (plus nothing more).
-        let mut cloud = first;
-        loop {
-            let more = reader.read_chunk(usize::MAX)?;
-            if more.is_empty() {
-                break;
+    // The file is read on a second thread, a chunk ahead of the encoding and writing here.
+    // Unknown count (text): the whole cloud comes in one chunk (plus nothing more).
+    let mut columns = Vec::new();
+    let mut cloud: Option<PointCloud> = None;
+    let mut writer: Option<Box<dyn CloudWriter>> = None;
+    let mut done = 0u64;
+    read_ahead(
+        || open_reader(input, from),
+        |total| match total {
+            Some(_) => CONVERT_CHUNK_POINTS,
+            None => usize::MAX,
+        },
+        |total, chunk| {
+            if columns.is_empty() {
+                columns = chunk.column_names();
             }
-            columns::append(&mut cloud, more);
-        }
+            let Some(total) = total else {
+                match cloud.as_mut() {
+                    None => cloud = Some(chunk),
+                    Some(c) => columns::append(c, chunk),
+                }
+                return Ok::<(), Error>(());
+            };
+            let w = match writer.as_mut() {
+                Some(w) => w,
+                None => writer.insert(create_writer(output, Some(to), &chunk, total, options)?),
+            };
+            if chunk.is_empty() && done > 0 {
+                return Ok(());
+            }
+            done += chunk.len() as u64;
+            w.write_chunk(&chunk)?;
+            progress(done, Some(total));
+            Ok(())
+        },
+    )?;
+    if let Some(cloud) = cloud {
         progress(cloud.len() as u64, Some(cloud.len() as u64));
         write_with_options(output, &cloud, Some(to), options)?;
         progress(cloud.len() as u64, Some(cloud.len() as u64));
@@ -275,22 +343,10 @@ pub fn convert(
             points: cloud.len() as u64,
             columns,
         });
-    };
-    let mut writer = create_writer(output, Some(to), &first, total, options)?;
-    let mut done = first.len() as u64;
-    writer.write_chunk(&first)?;
-    drop(first);
-    progress(done, Some(total));
-    loop {
-        let chunk = reader.read_chunk(CONVERT_CHUNK_POINTS)?;
-        if chunk.is_empty() {
-            break;
-        }
-        done += chunk.len() as u64;
-        writer.write_chunk(&chunk)?;
-        progress(done, Some(total));
     }
-    writer.finish()?;
+    writer
+        .ok_or_else(|| Error::Invalid(format!("{}: no chunk read", input.display())))?
+        .finish()?;
     Ok(ConvertSummary {
         points: done,
         columns,

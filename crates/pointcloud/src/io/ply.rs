@@ -30,7 +30,7 @@ use std::path::{Path, PathBuf};
 /// Longest PLY header accepted [bytes].
 const MAX_HEADER_BYTES: u64 = 1 << 20;
 /// Records decoded per bulk read.
-const BLOCK_RECORDS: usize = 1 << 14;
+const BLOCK_RECORDS: usize = 1 << 13;
 /// Bytes of binary records encoded per write.
 const WRITE_BLOCK_BYTES: usize = 8 << 20;
 
@@ -142,8 +142,6 @@ pub struct PlyReader {
     builder: RowBuilder,
     buf: Vec<u8>,
     row: Vec<f64>,
-    /// Column-major values of one block of binary records.
-    cols_buf: Vec<f64>,
     file_len: u64,
     /// Fewest bytes a vertex record can take (bounds allocations by the file size).
     min_rec: u64,
@@ -375,7 +373,6 @@ impl PlyReader {
             builder: RowBuilder::new(cols, meta.as_ref().map(|m| m.origin), 0),
             buf: Vec::new(),
             row: vec![0.0; vertex.props.len()],
-            cols_buf: Vec::new(),
             file_len: flen,
             min_rec,
             vertex,
@@ -649,17 +646,14 @@ impl CloudReader for PlyReader {
                 while left > 0 {
                     let k = left.min(BLOCK_RECORDS as u64) as usize;
                     self.read_bytes(k * size, "vertex records")?;
-                    // Column by column: each property decoded over the block, then the
-                    // block appended to the cloud (the values of `push_row`, without its
+                    // Column by column: each property decoded over the block when the
+                    // builder appends it to the cloud (the values of `push_row`, without its
                     // per-value dispatch).
-                    let nc = layout.len();
-                    self.cols_buf.clear();
-                    self.cols_buf.resize(nc * k, 0.0);
-                    for (j, &(o, t)) in layout.iter().enumerate() {
-                        let out = &mut self.cols_buf[j * k..(j + 1) * k];
-                        decode_column(&self.buf, size, o, t, be, self.scale[j], out);
-                    }
-                    self.builder.push_columns(&self.cols_buf, k);
+                    let (buf, scale) = (&self.buf, &self.scale);
+                    self.builder.push_columns_with(k, |j, out| {
+                        let (o, t) = layout[j];
+                        decode_column(buf, size, o, t, be, scale[j], out);
+                    });
                     left -= k as u64;
                 }
             }
@@ -713,6 +707,8 @@ pub struct PlyWriter {
     total: u64,
     written: u64,
     buf: Vec<u8>,
+    /// Binary records of one block (kept at its length: the next block overwrites it).
+    records: Vec<u8>,
 }
 
 impl PlyWriter {
@@ -771,6 +767,7 @@ impl PlyWriter {
             total,
             written: 0,
             buf: Vec::with_capacity(1 << 20),
+            records: Vec::new(),
         })
     }
 
@@ -809,10 +806,16 @@ impl CloudWriter for PlyWriter {
             let mut start = 0;
             while start < chunk.len() {
                 let n = block.min(chunk.len() - start);
-                self.buf.clear();
-                self.buf.resize(n * rec, 0);
-                encode_records(chunk, &self.cols, &self.types, start, n, &mut self.buf);
-                self.flush_buf()?;
+                // Every byte of the records is written by the encoder: no zeroing.
+                let b = &mut self.records;
+                b.resize(n * rec, 0);
+                b.truncate(n * rec);
+                encode_records(chunk, &self.cols, &self.types, start, n, b);
+                let path = self.file.path().to_path_buf();
+                self.file
+                    .writer()
+                    .write_all(b)
+                    .map_err(|e| Error::io(path, e))?;
                 start += n;
             }
             self.written += chunk.len() as u64;
