@@ -657,7 +657,7 @@ impl RowBuilder {
                 }),
             );
         }
-        if c.rgb.is_some() {
+        if let Some(v) = c.rgb.as_mut() {
             let (r, g, b) = (find(&Col::Red), find(&Col::Green), find(&Col::Blue));
             let [sr, sg, sb] = &mut scratch;
             for (j, s) in [(r, &mut *sr), (g, &mut *sg), (b, &mut *sb)] {
@@ -666,7 +666,6 @@ impl RowBuilder {
                     None => s.fill(0.0),
                 }
             }
-            let v = c.rgb.as_mut().expect("column");
             // (A channel that is absent reads 0.0, and to_u8(0.0) = 0.)
             v.extend(
                 sr.iter()

@@ -1782,7 +1782,9 @@ impl RawEncoder<'_> {
                 let q = t
                     .wrapping_add(i64::from(f >= 0.5))
                     .wrapping_sub(i64::from(f <= -0.5));
-                bad |= !(x.abs() < 4_503_599_627_370_496.0) || q.unsigned_abs() > limit_int;
+                bad |= x.is_nan()
+                    || x.abs() >= 4_503_599_627_370_496.0
+                    || q.unsigned_abs() > limit_int;
                 let q = q as i32;
                 l = l.min(q);
                 h = h.max(q);
