@@ -538,7 +538,9 @@ fn pcap_err(e: pcap_velodyne::Error) -> PyErr {
     }
 }
 
-/// The columns of `fruitcloud decode`'s CSV, accumulated from decoded points.
+/// The columns of `fruitcloud decode`'s CSV, decoded straight into (a
+/// [`pcap_velodyne::ScanBuffer`]: no intermediate columns, no copy; only the time is scaled to
+/// µs in place at the end). `time_us` holds seconds past the hour until then.
 #[derive(Default)]
 struct DecodeColumns {
     x: Vec<f32>,
@@ -553,40 +555,102 @@ struct DecodeColumns {
     frame: Vec<u32>,
 }
 
+macro_rules! decode_columns_each {
+    ($s:expr, $v:ident => $e:expr) => {{
+        { let $v = &mut $s.x; $e; }
+        { let $v = &mut $s.y; $e; }
+        { let $v = &mut $s.z; $e; }
+        { let $v = &mut $s.intensity; $e; }
+        { let $v = &mut $s.laser_id; $e; }
+        { let $v = &mut $s.azimuth_deg; $e; }
+        { let $v = &mut $s.distance_m; $e; }
+        { let $v = &mut $s.time_us; $e; }
+        { let $v = &mut $s.return_type; $e; }
+        { let $v = &mut $s.frame; $e; }
+    }};
+}
+
+impl pcap_velodyne::PointSink for DecodeColumns {
+    #[inline]
+    fn push_point(&mut self, p: pcap_velodyne::Point) {
+        self.push_points(std::slice::from_ref(&p));
+    }
+    fn push_points(&mut self, points: &[pcap_velodyne::Point]) {
+        self.x.extend(points.iter().map(|p| p.xyz[0]));
+        self.y.extend(points.iter().map(|p| p.xyz[1]));
+        self.z.extend(points.iter().map(|p| p.xyz[2]));
+        self.intensity.extend(points.iter().map(|p| p.reflectivity));
+        self.laser_id.extend(points.iter().map(|p| p.laser_id));
+        self.azimuth_deg.extend(points.iter().map(|p| p.azimuth_deg));
+        self.distance_m.extend(points.iter().map(|p| p.distance_m));
+        self.time_us.extend(points.iter().map(|p| p.time_s));
+        self.return_type.extend(points.iter().map(|p| p.return_type));
+        self.frame.extend(points.iter().map(|p| p.frame));
+    }
+    fn reserve_points(&mut self, additional: usize) {
+        decode_columns_each!(self, v => v.reserve(additional));
+    }
+    #[inline]
+    fn point_count(&self) -> usize {
+        self.x.len()
+    }
+}
+
+impl pcap_velodyne::ScanBuffer for DecodeColumns {
+    #[inline]
+    fn frame_at(&self, i: usize) -> u32 {
+        self.frame[i]
+    }
+    #[inline]
+    fn time_at(&self, i: usize) -> f64 {
+        self.time_us[i] // seconds until `decode_columns` scales it
+    }
+    fn truncate_points(&mut self, n: usize) {
+        decode_columns_each!(self, v => v.truncate(n));
+    }
+    fn drain_front(&mut self, n: usize) {
+        decode_columns_each!(self, v => { v.drain(..n); });
+    }
+    fn split_tail(&mut self, at: usize, capacity: usize) -> Self {
+        let mut tail = DecodeColumns::default();
+        tail.reserve_points(capacity.max(self.x.len() - at));
+        tail.x.extend_from_slice(&self.x[at..]);
+        tail.y.extend_from_slice(&self.y[at..]);
+        tail.z.extend_from_slice(&self.z[at..]);
+        tail.intensity.extend_from_slice(&self.intensity[at..]);
+        tail.laser_id.extend_from_slice(&self.laser_id[at..]);
+        tail.azimuth_deg.extend_from_slice(&self.azimuth_deg[at..]);
+        tail.distance_m.extend_from_slice(&self.distance_m[at..]);
+        tail.time_us.extend_from_slice(&self.time_us[at..]);
+        tail.return_type.extend_from_slice(&self.return_type[at..]);
+        tail.frame.extend_from_slice(&self.frame[at..]);
+        self.truncate_points(at);
+        tail
+    }
+    fn append_points(&mut self, other: &mut Self) {
+        self.x.append(&mut other.x);
+        self.y.append(&mut other.y);
+        self.z.append(&mut other.z);
+        self.intensity.append(&mut other.intensity);
+        self.laser_id.append(&mut other.laser_id);
+        self.azimuth_deg.append(&mut other.azimuth_deg);
+        self.distance_m.append(&mut other.distance_m);
+        self.time_us.append(&mut other.time_us);
+        self.return_type.append(&mut other.return_type);
+        self.frame.append(&mut other.frame);
+    }
+}
+
 fn decode_columns(
     path: &std::path::Path,
     cfg: &pcap_velodyne::DecodeConfig,
 ) -> Result<(DecodeColumns, pcap_velodyne::DecodeSummary), pcap_velodyne::Error> {
-    // The decoder's own columnar path (reserved, bulk-filled columns); the columns move into
-    // numpy as they are, only x/y/z are split and the time scaled in place.
-    let (pc, summary) = pcap_velodyne::decode_columns(path, cfg)?;
-    let n = pc.xyz.len();
-    let (mut x, mut y, mut z) = (
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-        Vec::with_capacity(n),
-    );
-    for p in &pc.xyz {
-        x.push(p[0]);
-        y.push(p[1]);
-        z.push(p[2]);
-    }
-    let mut time_us = pc.time_s;
-    for t in &mut time_us {
+    // The decoder writes each packet's points straight into these columns, which move into
+    // numpy as they are; only the time is scaled in place.
+    let (mut c, summary) = pcap_velodyne::decode_into::<DecodeColumns>(path, cfg)?;
+    for t in &mut c.time_us {
         *t *= 1e6;
     }
-    let c = DecodeColumns {
-        x,
-        y,
-        z,
-        intensity: pc.reflectivity,
-        laser_id: pc.laser_id,
-        azimuth_deg: pc.azimuth_deg,
-        distance_m: pc.distance_m,
-        time_us,
-        return_type: pc.return_type,
-        frame: pc.frame,
-    };
     Ok((c, summary))
 }
 

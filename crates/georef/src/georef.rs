@@ -115,6 +115,26 @@ fn gather<T: Copy + Default + Send + Sync>(src: &[T], outs: &[BlockOut], total: 
     v
 }
 
+/// Keeps the kept points of every work unit, in order, at the front of `v` (in place: the
+/// output index of a point never exceeds its input index), and drops the rest.
+fn compact_in_place<T: Copy>(v: &mut Vec<T>, outs: &[BlockOut]) {
+    let mut w = 0;
+    for o in outs {
+        let n = o.kept.len();
+        if n == o.len {
+            if w != o.base {
+                v.copy_within(o.base..o.base + n, w);
+            }
+        } else {
+            for (j, &i) in o.kept.iter().enumerate() {
+                v[w + j] = v[o.base + i as usize];
+            }
+        }
+        w += n;
+    }
+    v.truncate(w);
+}
+
 fn hdist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt()
 }
@@ -384,6 +404,17 @@ impl Georeferencer {
         }
     }
 
+    /// [`Georeferencer::process`] of a block the caller gives up: in point mode the output
+    /// reuses the block's columns, compacted in place, instead of fresh ones (no allocation,
+    /// no page faults); the points are the same, bit for bit.
+    pub fn process_owned(&mut self, block: PointCloud) -> Result<PointCloud> {
+        if self.cfg.interpolation != Interpolation::Point {
+            return self.process(&block);
+        }
+        self.check_input(&block)?;
+        Ok(self.process_points_in_place(block))
+    }
+
     /// Flushes the held-back frame (chunk mode); returns its points (empty in point mode).
     pub fn finish(&mut self) -> Result<PointCloud> {
         match self.pending.take() {
@@ -446,6 +477,114 @@ impl Georeferencer {
             })
             .collect();
         self.assemble(c, outs)
+    }
+
+    /// `process_points` writing each unit's output positions over its own input positions
+    /// (a kept point's output index never exceeds its input index), then compacting every
+    /// column in place.
+    fn process_points_in_place(&mut self, mut c: PointCloud) -> PointCloud {
+        let off = self.cfg.time_offset_s;
+        let (f, tau, gap) = (self.cfg.filters, self.cfg.lever_arm_m, self.cfg.max_gap_s);
+        let (track, rots, origin) = (&self.track, &self.rots, self.origin);
+        let times = c.time.as_ref().expect("checked");
+        let outs: Vec<BlockOut> = c
+            .xyz
+            .par_chunks_mut(BLOCK)
+            .zip(times.par_chunks(BLOCK))
+            .enumerate()
+            .map(|(b, (xyz, t))| {
+                let mut o = BlockOut {
+                    base: b * BLOCK,
+                    len: xyz.len(),
+                    kept: Vec::with_capacity(xyz.len()),
+                    xyz: Vec::new(),
+                    counts: PointCounts {
+                        input: xyz.len() as u64,
+                        ..Default::default()
+                    },
+                    bbox: None,
+                };
+                // As `process_points`: the track cursor `hint` moves forward.
+                let mut hint = 1;
+                for i in 0..xyz.len() {
+                    let p = xyz[i];
+                    if let Some(r) = f.test(p) {
+                        count_removed(&mut o.counts, r);
+                        continue;
+                    }
+                    match track.locate(t[i] + off, gap, hint) {
+                        Locate::At { k, w } => {
+                            hint = k;
+                            let a = track.lerp(k, w);
+                            let a = [a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]];
+                            let q = apply(&rots[k], p.map(f64::from), tau, a);
+                            xyz[o.kept.len()] = [q[0] as f32, q[1] as f32, q[2] as f32];
+                            o.kept.push(i as u32);
+                        }
+                        Locate::Gap => o.counts.dropped_gap += 1,
+                        Locate::Outside => o.counts.dropped_outside_track += 1,
+                    }
+                }
+                let n = o.kept.len();
+                o.counts.output = n as u64;
+                o.bbox = bbox_f32(&xyz[..n]);
+                o
+            })
+            .collect();
+        for o in &outs {
+            self.counts.add(&o.counts);
+            if let Some(b) = o.bbox {
+                match &mut self.bbox {
+                    Some(bb) => bb.union(&b),
+                    None => self.bbox = Some(b),
+                }
+            }
+        }
+        let total: usize = outs.iter().map(|o| o.kept.len()).sum();
+        // The positions are at the front of each unit already.
+        let mut w = 0;
+        for o in &outs {
+            let n = o.kept.len();
+            if w != o.base && n > 0 {
+                c.xyz.copy_within(o.base..o.base + n, w);
+            }
+            w += n;
+        }
+        c.xyz.truncate(total);
+        fn col<T: Copy>(v: Option<Vec<T>>, outs: &[BlockOut]) -> Option<Vec<T>> {
+            v.map(|mut v| {
+                compact_in_place(&mut v, outs);
+                v
+            })
+        }
+        let pass_id = match self.cfg.pass_id {
+            Some(id) => Some(vec![id; total]),
+            None => col(c.pass_id, &outs),
+        };
+        PointCloud {
+            origin: self.origin,
+            xyz: c.xyz,
+            frame: self.frame(),
+            crs_wkt: self.frame().wkt(),
+            reflectance: col(c.reflectance, &outs),
+            rgb: col(c.rgb, &outs),
+            time: col(c.time, &outs),
+            time_reference: c.time_reference,
+            laser_id: col(c.laser_id, &outs),
+            return_type: col(c.return_type, &outs),
+            scan_id: col(c.scan_id, &outs),
+            pass_id,
+            cluster_id: col(c.cluster_id, &outs),
+            label: col(c.label, &outs),
+            extra: c
+                .extra
+                .into_iter()
+                .map(|mut e| {
+                    compact_in_place(&mut e.values, &outs);
+                    e
+                })
+                .collect(),
+        }
     }
 
     fn process_frames(&mut self, c: &PointCloud) -> PointCloud {

@@ -187,7 +187,7 @@ fn read_all(
         p.georef.reset();
         let g = &mut p.georef;
         for block in p.source.blocks()? {
-            let mut out = g.process(&block?)?;
+            let mut out = g.process_owned(block?)?;
             if out.origin != origin {
                 out.set_origin(origin);
             }

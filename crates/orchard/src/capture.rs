@@ -26,11 +26,8 @@ pub struct CaptureSource {
 
 impl georef::BlockSource for CaptureSource {
     fn scan(&mut self) -> georef::Result<SourceScan> {
-        let mut scans = Scans::open(&self.path, &self.cfg).map_err(source_err)?;
-        for s in &mut scans {
-            s.map_err(source_err)?;
-        }
-        let s = scans.summary();
+        // The summary alone: no point is kept beyond its frame and time.
+        let s = pcap_velodyne::summarize_file(&self.path, &self.cfg).map_err(source_err)?;
         // The span of the dated points, as to_unix_utc dates them (t + hour).
         let mut probe = PointCloud::new(pointcloud::Frame::Sensor);
         probe.time = Some(s.time_range_past_hour_s.map(Vec::from).unwrap_or_default());
@@ -49,34 +46,35 @@ impl georef::BlockSource for CaptureSource {
                 self.path.display()
             )));
         };
-        let mut scans = Scans::open(&self.path, &self.cfg).map_err(source_err)?;
-        let n = self.block_points;
+        // Whole rotations gathered until a block holds `block_points`, decoded straight into
+        // the block's columns.
+        let n = self.block_points.max(1);
+        let mut scans = Scans::open_columns(&self.path, &self.cfg)
+            .map_err(source_err)?
+            .gather(n, n + n / 4);
         let mut done = false;
         Ok(Box::new(std::iter::from_fn(move || {
-            let mut b = pcap_velodyne::CloudBuilder::default();
-            let mut len = 0;
-            while !done && len < n {
-                match scans.next() {
-                    None => done = true,
-                    Some(Err(e)) => {
-                        done = true;
-                        return Some(Err(source_err(e)));
-                    }
-                    Some(Ok(scan)) => {
-                        len += scan.points.len();
-                        b.push(&scan.points);
-                    }
-                }
-            }
-            if len == 0 {
+            if done {
                 return None;
             }
-            let mut c = b.finish();
-            Some(
-                pcap_velodyne::to_unix_utc(&mut c, &summary)
-                    .map(|()| c)
-                    .map_err(source_err),
-            )
+            match scans.next() {
+                None => {
+                    done = true;
+                    None
+                }
+                Some(Err(e)) => {
+                    done = true;
+                    Some(Err(source_err(e)))
+                }
+                Some(Ok(scan)) => {
+                    let mut c = scan.points.into_cloud();
+                    Some(
+                        pcap_velodyne::to_unix_utc(&mut c, &summary)
+                            .map(|()| c)
+                            .map_err(source_err),
+                    )
+                }
+            }
         })))
     }
 }

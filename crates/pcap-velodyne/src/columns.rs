@@ -24,6 +24,9 @@ pub trait PointSink {
     fn reserve_points(&mut self, additional: usize);
     /// Points held.
     fn point_count(&self) -> usize;
+    /// False when the sink ignores the positions (`xyz`): the decoder may then skip them
+    /// ([`crate::PacketDecoder::decode_with`]).
+    const POSITIONS: bool = true;
 }
 
 impl PointSink for Vec<Point> {
@@ -58,6 +61,12 @@ pub trait ScanBuffer: PointSink + Default {
     fn split_tail(&mut self, at: usize, capacity: usize) -> Self;
     /// Moves every point of `other` to the end of `self`.
     fn append_points(&mut self, other: &mut Self);
+    /// The number of runs of equal frames (the rotations held, frames never decreasing).
+    fn frame_runs(&self) -> u64 {
+        let n = self.point_count();
+        (1..n).filter(|&i| self.frame_at(i) != self.frame_at(i - 1)).count() as u64
+            + u64::from(n > 0)
+    }
 }
 
 impl ScanBuffer for Vec<Point> {
@@ -275,5 +284,69 @@ impl ScanBuffer for PointColumns {
         self.time_s.append(&mut other.time_s);
         self.azimuth_deg.append(&mut other.azimuth_deg);
         self.distance_m.append(&mut other.distance_m);
+    }
+}
+
+/// Only each point's frame and time: the buffer of [`crate::decode::summarize_file`], which
+/// needs the point count, the time range and the frames but not the points (12 bytes a point
+/// instead of 43, one rotation at a time).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FrameTimes {
+    /// Rotation (frame) index.
+    pub frame: Vec<u32>,
+    /// Time [s] past the top of the hour of the capture's first packet.
+    pub time_s: Vec<f64>,
+}
+
+impl PointSink for FrameTimes {
+    const POSITIONS: bool = false;
+    #[inline]
+    fn push_point(&mut self, p: Point) {
+        self.frame.push(p.frame);
+        self.time_s.push(p.time_s);
+    }
+    fn push_points(&mut self, points: &[Point]) {
+        self.frame.extend(points.iter().map(|p| p.frame));
+        self.time_s.extend(points.iter().map(|p| p.time_s));
+    }
+    fn reserve_points(&mut self, additional: usize) {
+        self.frame.reserve(additional);
+        self.time_s.reserve(additional);
+    }
+    #[inline]
+    fn point_count(&self) -> usize {
+        self.frame.len()
+    }
+}
+
+impl ScanBuffer for FrameTimes {
+    #[inline]
+    fn frame_at(&self, i: usize) -> u32 {
+        self.frame[i]
+    }
+    #[inline]
+    fn time_at(&self, i: usize) -> f64 {
+        self.time_s[i]
+    }
+    fn truncate_points(&mut self, n: usize) {
+        self.frame.truncate(n);
+        self.time_s.truncate(n);
+    }
+    fn drain_front(&mut self, n: usize) {
+        self.frame.drain(..n);
+        self.time_s.drain(..n);
+    }
+    fn split_tail(&mut self, at: usize, capacity: usize) -> Self {
+        let cap = capacity.max(self.frame.len() - at);
+        let mut tail = FrameTimes::default();
+        tail.reserve_points(cap);
+        tail.frame.extend_from_slice(&self.frame[at..]);
+        tail.time_s.extend_from_slice(&self.time_s[at..]);
+        self.truncate_points(at);
+        tail
+    }
+    fn append_points(&mut self, other: &mut Self) {
+        self.frame.append(&mut other.frame);
+        self.time_s.append(&mut other.time_s);
     }
 }

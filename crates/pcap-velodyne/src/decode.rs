@@ -249,12 +249,31 @@ pub fn decode_file(path: &Path, config: &DecodeConfig) -> Result<Decoded> {
 /// Decodes a capture into [`PointColumns`] (the fast path: no per-point struct, one `Vec` per
 /// column, ready for numpy or [`PointColumns::into_cloud`]).
 pub fn decode_columns(path: &Path, config: &DecodeConfig) -> Result<(PointColumns, DecodeSummary)> {
-    let scans = Scans::open_columns(path, config)?;
+    decode_into(path, config)
+}
+
+/// Decodes a whole capture into one buffer `B` of the caller's layout (a [`ScanBuffer`]: the
+/// Python wheel's numpy columns, [`PointColumns`]...), decoded straight into it.
+pub fn decode_into<B: ScanBuffer>(path: &Path, config: &DecodeConfig) -> Result<(B, DecodeSummary)> {
+    let scans = Scans::<_, B>::open_with(path, config)?;
     // Room for the largest point count the file can hold (one 1248-byte pcap record of 384
     // returns per packet), capped: untouched capacity costs no memory.
     let size = std::fs::metadata(path).map_or(0, |m| m.len());
     let estimate = (size / 1248 * 384).min(1 << 26) as usize;
     collect_columns(scans, estimate)
+}
+
+/// The summary of a capture without its points: what [`decode_columns`] reports (the point
+/// count, time range, frames, hour...), field for field, from a decode that keeps only each
+/// point's frame and time, one rotation at a time ([`crate::columns::FrameTimes`]). For
+/// callers that read a capture twice and need its span or size first (`fruitcloud georef`,
+/// the point count in a PLY / NPY header).
+pub fn summarize_file(path: &Path, config: &DecodeConfig) -> Result<DecodeSummary> {
+    let mut scans = Scans::<_, crate::columns::FrameTimes>::open_with(path, config)?;
+    for scan in &mut scans {
+        scan?;
+    }
+    Ok(scans.summary())
 }
 
 /// Decodes a capture from any reader (`name` names it in errors and the summary).
@@ -271,20 +290,27 @@ pub fn decode_reader<R: std::io::Read>(
         config.position_port,
         &config.mcap_topic,
     )?;
-    let (columns, summary) = collect_columns(Scans::with_buffer(source, config)?, 0)?;
+    let (columns, summary) = collect_columns(Scans::<_, PointColumns>::with_buffer(source, config)?, 0)?;
     Ok(Decoded {
         cloud: columns.into_cloud(),
         summary,
     })
 }
 
-fn collect_columns<R: std::io::Read>(
-    mut scans: Scans<R, PointColumns>,
+fn collect_columns<R: std::io::Read, B: ScanBuffer>(
+    scans: Scans<R, B>,
     capacity: usize,
-) -> Result<(PointColumns, DecodeSummary)> {
-    let mut all = PointColumns::with_capacity(capacity);
+) -> Result<(B, DecodeSummary)> {
+    // One gathered scan: the points are decoded straight into the columns returned.
+    let mut scans = scans.gather(usize::MAX, capacity);
+    let mut all = B::default();
     for scan in &mut scans {
-        all.append_points(&mut scan?.points);
+        let mut points = scan?.points;
+        if all.point_count() == 0 {
+            all = points;
+        } else {
+            all.append_points(&mut points);
+        }
     }
     Ok((all, scans.summary()))
 }

@@ -184,8 +184,13 @@ fn firing_steps(
             // (≤ 2^-7) divides 0.5, so `f + 0.5` is exact and truncation is round-half-up,
             // which equals round-half-away-from-zero for positive values.
             debug_assert!((32768.0..131072.0).contains(&f));
-            let k = (f + 0.5f32) as u32;
-            out[s][c] = (k % 36000) as u16;
+            let k = (f + 0.5f32) as i32;
+            // `k % 36000` for k in [0, 144000), as compares and subtractions (vectorised).
+            let k = k
+                - 36000 * i32::from(k >= 36000)
+                - 36000 * i32::from(k >= 72000)
+                - 36000 * i32::from(k >= 108000);
+            out[s][c] = k as u16;
         }
     }
 }
@@ -466,7 +471,7 @@ struct PacketFacts<'a, 'p> {
     pkt: &'a DataPacket<'p>,
     ok: [bool; BLOCKS_PER_PACKET],
     steps: [[u16; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
-    degrees: [[f64; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+    degrees: &'a [[f64; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
     single_type: u8,
     packet_time_us: f64,
 }
@@ -566,6 +571,22 @@ impl PacketDecoder {
         batcher: &mut ScanBatcher,
         out: &mut S,
     ) -> PacketCounts {
+        self.decode_with(pkt, mode, packet_time_us, batcher, out, true)
+    }
+
+    /// [`PacketDecoder::decode`]; with `positions = false` the single-laser-bank models
+    /// (VLP-16, HDL-32E, VLP-32) skip the azimuth look-up of the positions and leave their
+    /// horizontal coordinates zero, for callers that need only which returns are kept, their
+    /// times, ranges and frames (a summary): everything but `xyz` is as `decode` gives it.
+    pub fn decode_with<S: PointSink>(
+        &mut self,
+        pkt: &DataPacket<'_>,
+        mode: ReturnMode,
+        packet_time_us: f64,
+        batcher: &mut ScanBatcher,
+        out: &mut S,
+        positions: bool,
+    ) -> PacketCounts {
         if self.model == Model::Hdl64eS1 {
             return self.decode_hdl64e_s1(pkt, packet_time_us, batcher, out);
         }
@@ -593,11 +614,15 @@ impl PacketDecoder {
                 }
             }
         }
+        // The degrees are only for `block-gap`; packet-rate reads the steps (no 3 KB array to
+        // fill per packet).
+        static NO_DEGREES: [[f64; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET] =
+            [[0.0; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET];
         let mut facts = PacketFacts {
             pkt,
             ok,
             steps: [[0; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
-            degrees: [[0.0; CHANNELS_PER_BLOCK]; BLOCKS_PER_PACKET],
+            degrees: &NO_DEGREES,
             single_type: if mode == ReturnMode::Last {
                 RETURN_LAST
             } else {
@@ -608,23 +633,36 @@ impl PacketDecoder {
         // At most 384 returns per packet (12 × 32, or 6 pairs × 32 × 2).
         out.reserve_points(BLOCKS_PER_PACKET * CHANNELS_PER_BLOCK);
         let step = if dual { 2 } else { 1 };
-        match self.interpolation {
-            AzimuthInterpolation::PacketRate => {
+        let degrees;
+        match (self.interpolation, dual, positions) {
+            (AzimuthInterpolation::PacketRate, ..) => {
                 firing_steps(timing(self.model), step, &az, &facts.ok, &mut facts.steps);
-                if dual {
-                    self.slots::<true, true, S>(&facts, batcher, out, &mut counts);
-                } else {
-                    self.slots::<false, true, S>(&facts, batcher, out, &mut counts);
-                }
             }
-            AzimuthInterpolation::BlockGap => {
-                facts.degrees =
-                    firing_azimuths(self.model, mode, &az, &facts.ok, self.interpolation);
-                if dual {
-                    self.slots::<true, false, S>(&facts, batcher, out, &mut counts);
-                } else {
-                    self.slots::<false, false, S>(&facts, batcher, out, &mut counts);
-                }
+            (AzimuthInterpolation::BlockGap, ..) => {
+                degrees = firing_azimuths(self.model, mode, &az, &facts.ok, self.interpolation);
+                facts.degrees = &degrees;
+            }
+        }
+        let f = &facts;
+        let c = &mut counts;
+        match (self.interpolation, dual, positions) {
+            (AzimuthInterpolation::PacketRate, true, true) => {
+                self.slots::<true, true, true, S>(f, batcher, out, c)
+            }
+            (AzimuthInterpolation::PacketRate, false, true) => {
+                self.slots::<false, true, true, S>(f, batcher, out, c)
+            }
+            (AzimuthInterpolation::PacketRate, true, false) => {
+                self.slots::<true, true, false, S>(f, batcher, out, c)
+            }
+            (AzimuthInterpolation::PacketRate, false, false) => {
+                self.slots::<false, true, false, S>(f, batcher, out, c)
+            }
+            (AzimuthInterpolation::BlockGap, true, _) => {
+                self.slots::<true, false, true, S>(f, batcher, out, c)
+            }
+            (AzimuthInterpolation::BlockGap, false, _) => {
+                self.slots::<false, false, true, S>(f, batcher, out, c)
             }
         }
         counts
@@ -940,7 +978,21 @@ impl PacketDecoder {
     /// The slot loop, for one return layout (`DUAL`) and azimuth kind (`STEPS`: whole 0.01°
     /// steps with the sin/cos table; else degrees with `sin_cos`).
     #[inline(always)]
-    fn slots<const DUAL: bool, const STEPS: bool, S: PointSink>(
+    fn slots<const DUAL: bool, const STEPS: bool, const POSITIONS: bool, S: PointSink>(
+        &self,
+        k: &PacketFacts<'_, '_>,
+        batcher: &mut ScanBatcher,
+        out: &mut S,
+        counts: &mut PacketCounts,
+    ) {
+        // The batcher's state in a local (registers) for the 384 firings, stored back once.
+        let mut local = batcher.clone();
+        self.slots_inner::<DUAL, STEPS, POSITIONS, S>(k, &mut local, out, counts);
+        *batcher = local;
+    }
+
+    #[inline(always)]
+    fn slots_inner<const DUAL: bool, const STEPS: bool, const POSITIONS: bool, S: PointSink>(
         &self,
         k: &PacketFacts<'_, '_>,
         batcher: &mut ScanBatcher,
@@ -973,6 +1025,8 @@ impl PacketDecoder {
                 let t_s = (t_slot + t.channel_us[c]) * 1e-6;
                 let keep_az = f.keep_azimuth(a);
                 let (sa, ca) = match g.azimuth_offset_steps {
+                    // Positions not wanted: the returns' ranges, times and frames only.
+                    _ if !POSITIONS && !self.advanced => (0.0, 0.0),
                     Some(o) if STEPS => {
                         let mut i = u32::from(a_steps) + o;
                         if i >= u32::from(AZIMUTH_PER_TURN) {

@@ -113,6 +113,8 @@ pub struct StreamDecoder {
     last_data_us: Option<u64>,
     /// One packet's points, spread into the caller's sink in bulk.
     stage: Vec<Point>,
+    /// Data packets per return mode (`ReturnMode as usize`), for `return_modes`.
+    mode_packets: [u64; 3],
 }
 
 impl StreamDecoder {
@@ -161,6 +163,7 @@ impl StreamDecoder {
             warned_return: false,
             last_data_us: None,
             stage: Vec::with_capacity(BLOCKS_PER_PACKET * CHANNELS_PER_BLOCK),
+            mode_packets: [0; 3],
         })
     }
 
@@ -225,11 +228,8 @@ impl StreamDecoder {
         if self.s.return_mode != Some(mode) {
             self.s.return_mode = Some(mode);
         }
-        *self
-            .s
-            .return_modes
-            .entry(format!("{mode:?}").to_lowercase())
-            .or_default() += 1;
+        // Counted per mode here, named in `summary` (no string per packet).
+        self.mode_packets[mode as usize] += 1;
         if let Some(want) = self.cfg.return_mode
             && !self.warned_return
             && mode != ReturnMode::Dual
@@ -244,7 +244,14 @@ impl StreamDecoder {
         }
         self.s.data_packets += 1;
         self.stage.clear();
-        let c = dec.decode(pkt, mode, t_us as f64, &mut self.batcher, &mut self.stage);
+        let c = dec.decode_with(
+            pkt,
+            mode,
+            t_us as f64,
+            &mut self.batcher,
+            &mut self.stage,
+            S::POSITIONS,
+        );
         out.push_points(&self.stage);
         self.s.corrupt_blocks += u64::from(c.corrupt_blocks);
         self.s.returns_filtered += u64::from(c.filtered);
@@ -453,6 +460,13 @@ impl StreamDecoder {
     /// The summary so far (complete after [`StreamDecoder::finish`]).
     pub fn summary(&self) -> DecodeSummary {
         let mut s = self.s.clone();
+        for mode in [ReturnMode::Strongest, ReturnMode::Last, ReturnMode::Dual] {
+            let n = self.mode_packets[mode as usize];
+            if n > 0 {
+                s.return_modes
+                    .insert(format!("{mode:?}").to_lowercase(), n);
+            }
+        }
         s.hour_rollovers = self.unwrap.rollovers;
         let mut offs = self.offsets.clone();
         offs.sort_by(f64::total_cmp);
@@ -512,6 +526,8 @@ pub struct Scans<R, B = Vec<Point>> {
     frame_range: Option<[u32; 2]>,
     path: PathBuf,
     errored: bool,
+    /// A scan is queued at a frame change once it holds this many points ([`Scans::gather`]).
+    min_points: usize,
 }
 
 impl Scans<std::io::BufReader<std::fs::File>> {
@@ -563,7 +579,22 @@ impl<R: Read, B: ScanBuffer> Scans<R, B> {
             frame_range: None,
             path,
             errored: false,
+            min_points: 0,
         })
+    }
+
+    /// Gathers consecutive rotations into each scan until it holds at least `min_points`
+    /// points (the last scan may hold fewer), with room for `capacity` points reserved up
+    /// front: the points are decoded straight into the buffer that is yielded, instead of one
+    /// buffer per rotation appended to another. A scan's `frame` is then its first rotation;
+    /// the rotations stay whole and in order, and the summary is that of [`Scans`] one
+    /// rotation at a time. `usize::MAX` gathers the whole capture into one scan (memory: the
+    /// capture's points, not one rotation).
+    pub fn gather(mut self, min_points: usize, capacity: usize) -> Self {
+        self.min_points = min_points;
+        self.buf.reserve_points(capacity.saturating_sub(self.buf.point_count()));
+        self.last_scan_len = self.last_scan_len.max(capacity);
+        self
     }
 
     /// Bytes of the input consumed so far (for progress bars).
@@ -597,25 +628,33 @@ impl<R: Read, B: ScanBuffer> Scans<R, B> {
         s
     }
 
-    /// Queues the finished scan held in `buf[..at]` (frame `cur_frame`); `buf` keeps the rest.
+    /// Queues the finished scan held in `buf[..at]` (whole rotations); `buf` keeps the rest.
     fn emit(&mut self, at: usize) {
-        let Some(frame) = self.cur_frame else { return };
-        if at == 0 {
+        if self.cur_frame.is_none() || at == 0 {
             return;
         }
-        let tail = self
-            .buf
-            .split_tail(at, self.last_scan_len + self.last_scan_len / 8);
+        let tail = if self.finished && at == self.buf.point_count() {
+            B::default() // the last scan: no room for a next one
+        } else {
+            self.buf
+                .split_tail(at, self.last_scan_len + self.last_scan_len / 8)
+        };
         let done = std::mem::replace(&mut self.buf, tail);
         self.last_scan_len = done.point_count();
         self.dec.note_points(&done);
-        self.frames_seen += 1;
+        // Frames never decrease: the rotations of the scan are its runs of equal frames.
+        let (first, last) = (done.frame_at(0), done.frame_at(at - 1));
+        self.frames_seen += if first == last {
+            1
+        } else {
+            done.frame_runs()
+        };
         self.frame_range = Some(match self.frame_range {
-            None => [frame, frame],
-            Some([a, _]) => [a, frame],
+            None => [first, last],
+            Some([a, _]) => [a, last],
         });
         self.ready.push_back(Scan {
-            frame,
+            frame: first,
             points: done,
         });
     }
@@ -638,8 +677,8 @@ impl<R: Read, B: ScanBuffer> Scans<R, B> {
             };
             let mut start = i;
             if self.cur_frame != Some(f) {
-                // `buf[..start]` is the whole previous scan.
-                if start > 0 {
+                // `buf[..start]` is the whole previous rotation (or rotations, gathered).
+                if start > 0 && start >= self.min_points {
                     self.emit(start);
                     end -= start;
                     start = 0;

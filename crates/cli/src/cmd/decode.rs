@@ -167,12 +167,9 @@ fn needs_total(f: Format) -> bool {
 
 /// Decodes `input` once without output and returns the points it yields.
 fn count_points(input: &Path, cfg: &DecodeConfig, bar: &indicatif::ProgressBar) -> Result<u64> {
-    let mut scans = Scans::open_columns(input, cfg)?;
-    let mut n = 0u64;
-    while let Some(scan) = scans.next() {
-        n += scan?.points.len() as u64;
-        bar.set_position(scans.bytes_read());
-    }
+    // The summary's count, from a decode that keeps no point.
+    let n = pcap_velodyne::summarize_file(input, cfg)?.points;
+    bar.set_position(std::fs::metadata(input).map_or(0, |m| m.len()));
     Ok(n)
 }
 
