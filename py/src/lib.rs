@@ -613,7 +613,7 @@ impl pcap_velodyne::ScanBuffer for DecodeColumns {
     }
     fn split_tail(&mut self, at: usize, capacity: usize) -> Self {
         let mut tail = DecodeColumns::default();
-        tail.reserve_points(capacity.max(self.x.len() - at));
+        pcap_velodyne::PointSink::reserve_points(&mut tail, capacity.max(self.x.len() - at));
         tail.x.extend_from_slice(&self.x[at..]);
         tail.y.extend_from_slice(&self.y[at..]);
         tail.z.extend_from_slice(&self.z[at..]);

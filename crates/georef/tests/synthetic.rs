@@ -350,3 +350,50 @@ fn non_overlapping_spans_are_refused_with_both_spans() {
     assert!(msg.contains("07:03:05.000Z"), "{msg}");
     assert!(msg.contains("e.txt"), "{msg}");
 }
+
+#[test]
+fn owned_blocks_compacted_in_place_equal_borrowed_blocks() {
+    // Issue 21: `process_owned` reuses the block's columns; the output must be `process`'s,
+    // bit for bit, with filtered points (compaction) and without, in blocks of any size.
+    let dir = tempfile::tempdir().unwrap();
+    let sim = simulate(dir.path(), "e", &east(true), 4);
+    let mut sim_cloud = sim.cloud.clone();
+    // An extra column and a pass id travel with the points.
+    let n = sim_cloud.len();
+    sim_cloud.set_extra("k", (0..n).map(|i| i as f64).collect());
+    for filtered in [false, true] {
+        let mut c = cfg();
+        c.filters.lateral_x_m = None;
+        c.filters.platform = None;
+        c.filters.floor_y_min_m = None;
+        c.filters.range_m = None;
+        if filtered {
+            c.filters.range_m = Some([2.0, 6.0]);
+            c.filters.lateral_x_m = Some([-1.5, 1.5]);
+        }
+        let t0 = sim_cloud.time.as_ref().unwrap()[0];
+        let span = georef::time_span(&sim_cloud).unwrap();
+        let make = || {
+            let (track, rep) = load_track(&sim.track_path, &c.gnss, t0).unwrap();
+            georef::Georeferencer::new(track, rep, span, &c).unwrap()
+        };
+        for block in [1_000usize, 40_000, usize::MAX] {
+            let (mut a, mut b) = (make(), make());
+            let mut start = 0;
+            while start < n {
+                let end = start.saturating_add(block).min(n);
+                let idx: Vec<usize> = (start..end).collect();
+                let part = sim_cloud.select(&idx);
+                let want = a.process(&part).unwrap();
+                let got = b.process_owned(part).unwrap();
+                assert_eq!(got, want, "filtered {filtered} block {block} at {start}");
+                start = end;
+            }
+            assert_eq!(a.summary(), b.summary());
+            let s = b.summary();
+            if filtered {
+                assert!(s.points.output < s.points.input, "{:?}", s.points);
+            }
+        }
+    }
+}

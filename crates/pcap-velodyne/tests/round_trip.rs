@@ -494,6 +494,69 @@ fn column_scans_equal_struct_scans_whole_and_windowed() {
 }
 
 #[test]
+fn gathered_scans_and_the_summary_only_decode_equal_the_rotations() {
+    // Issue 21's fast paths: rotations gathered into blocks (`Scans::gather`) are the
+    // concatenation of the rotations, in blocks cut where the rotations reach the size;
+    // `summarize_file` reports the summary of the full decode field for field.
+    let grap = support::shared_data("real/GRAP-UdL-AT_MTLS_velodyne_data_20frames_sample.pcap");
+    let dir = tempfile::tempdir().unwrap();
+    let t0 = 2_000_000_000u64;
+    let dual = dir.path().join("dual.pcap");
+    let cap = synth(Model::Vlp16, ReturnMode::Dual, 400, t0, HOUR0 + 2000.0);
+    std::fs::write(&dual, write_pcap(&cap, t0, true)).unwrap();
+    for path in [grap, dual] {
+        for frames in [None, Some([3, 6]), Some([0, 1])] {
+            let cfg = DecodeConfig {
+                frames,
+                ..DecodeConfig::default()
+            };
+            let mut one = pcap_velodyne::Scans::open_columns(&path, &cfg).unwrap();
+            let rotations: Vec<pcap_velodyne::Scan<pcap_velodyne::PointColumns>> =
+                (&mut one).map(|s| s.unwrap()).collect();
+            let summary = one.summary();
+            assert_eq!(
+                pcap_velodyne::summarize_file(&path, &cfg).unwrap(),
+                summary,
+                "{} {frames:?}",
+                path.display()
+            );
+            let n: usize = rotations.iter().map(|s| s.points.len()).sum();
+            for min in [1, 5000, 12_345, usize::MAX] {
+                // The blocks of the gathering rule, from the rotations.
+                let mut want: Vec<(u32, usize)> = Vec::new();
+                let mut open: Option<(u32, usize)> = None;
+                for r in &rotations {
+                    let o = open.get_or_insert((r.frame, 0));
+                    o.1 += r.points.len();
+                    if o.1 >= min {
+                        want.push(open.take().unwrap());
+                    }
+                }
+                want.extend(open);
+                let mut g = pcap_velodyne::Scans::open_columns(&path, &cfg)
+                    .unwrap()
+                    .gather(min, 1000);
+                let blocks: Vec<pcap_velodyne::Scan<pcap_velodyne::PointColumns>> =
+                    (&mut g).map(|s| s.unwrap()).collect();
+                let got: Vec<(u32, usize)> =
+                    blocks.iter().map(|b| (b.frame, b.points.len())).collect();
+                assert_eq!(got, want, "{} {frames:?} min {min}", path.display());
+                let all: Vec<pcap_velodyne::Point> =
+                    blocks.iter().flat_map(|b| b.points.iter()).collect();
+                let expect: Vec<pcap_velodyne::Point> =
+                    rotations.iter().flat_map(|r| r.points.iter()).collect();
+                assert_eq!(all.len(), n);
+                assert!(all == expect, "{} {frames:?} min {min}", path.display());
+                assert_eq!(g.summary(), summary, "{} {frames:?} min {min}", path.display());
+            }
+            let (cols, s) = pcap_velodyne::decode_columns(&path, &cfg).unwrap();
+            assert_eq!(cols.len(), n);
+            assert_eq!(s, summary);
+        }
+    }
+}
+
+#[test]
 fn vls128_round_trips_single_and_dual() {
     use encode::{block_firing, channel_firing};
     let model = Model::Vls128;
