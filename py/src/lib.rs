@@ -557,16 +557,46 @@ struct DecodeColumns {
 
 macro_rules! decode_columns_each {
     ($s:expr, $v:ident => $e:expr) => {{
-        { let $v = &mut $s.x; $e; }
-        { let $v = &mut $s.y; $e; }
-        { let $v = &mut $s.z; $e; }
-        { let $v = &mut $s.intensity; $e; }
-        { let $v = &mut $s.laser_id; $e; }
-        { let $v = &mut $s.azimuth_deg; $e; }
-        { let $v = &mut $s.distance_m; $e; }
-        { let $v = &mut $s.time_us; $e; }
-        { let $v = &mut $s.return_type; $e; }
-        { let $v = &mut $s.frame; $e; }
+        {
+            let $v = &mut $s.x;
+            $e;
+        }
+        {
+            let $v = &mut $s.y;
+            $e;
+        }
+        {
+            let $v = &mut $s.z;
+            $e;
+        }
+        {
+            let $v = &mut $s.intensity;
+            $e;
+        }
+        {
+            let $v = &mut $s.laser_id;
+            $e;
+        }
+        {
+            let $v = &mut $s.azimuth_deg;
+            $e;
+        }
+        {
+            let $v = &mut $s.distance_m;
+            $e;
+        }
+        {
+            let $v = &mut $s.time_us;
+            $e;
+        }
+        {
+            let $v = &mut $s.return_type;
+            $e;
+        }
+        {
+            let $v = &mut $s.frame;
+            $e;
+        }
     }};
 }
 
@@ -581,10 +611,12 @@ impl pcap_velodyne::PointSink for DecodeColumns {
         self.z.extend(points.iter().map(|p| p.xyz[2]));
         self.intensity.extend(points.iter().map(|p| p.reflectivity));
         self.laser_id.extend(points.iter().map(|p| p.laser_id));
-        self.azimuth_deg.extend(points.iter().map(|p| p.azimuth_deg));
+        self.azimuth_deg
+            .extend(points.iter().map(|p| p.azimuth_deg));
         self.distance_m.extend(points.iter().map(|p| p.distance_m));
         self.time_us.extend(points.iter().map(|p| p.time_s));
-        self.return_type.extend(points.iter().map(|p| p.return_type));
+        self.return_type
+            .extend(points.iter().map(|p| p.return_type));
         self.frame.extend(points.iter().map(|p| p.frame));
     }
     fn reserve_points(&mut self, additional: usize) {

@@ -64,7 +64,9 @@ pub trait ScanBuffer: PointSink + Default {
     /// The number of runs of equal frames (the rotations held, frames never decreasing).
     fn frame_runs(&self) -> u64 {
         let n = self.point_count();
-        (1..n).filter(|&i| self.frame_at(i) != self.frame_at(i - 1)).count() as u64
+        (1..n)
+            .filter(|&i| self.frame_at(i) != self.frame_at(i - 1))
+            .count() as u64
             + u64::from(n > 0)
     }
 }

@@ -254,7 +254,10 @@ pub fn decode_columns(path: &Path, config: &DecodeConfig) -> Result<(PointColumn
 
 /// Decodes a whole capture into one buffer `B` of the caller's layout (a [`ScanBuffer`]: the
 /// Python wheel's numpy columns, [`PointColumns`]...), decoded straight into it.
-pub fn decode_into<B: ScanBuffer>(path: &Path, config: &DecodeConfig) -> Result<(B, DecodeSummary)> {
+pub fn decode_into<B: ScanBuffer>(
+    path: &Path,
+    config: &DecodeConfig,
+) -> Result<(B, DecodeSummary)> {
     let scans = Scans::<_, B>::open_with(path, config)?;
     // Room for the largest point count the file can hold (one 1248-byte pcap record of 384
     // returns per packet), capped: untouched capacity costs no memory.
@@ -290,7 +293,8 @@ pub fn decode_reader<R: std::io::Read>(
         config.position_port,
         &config.mcap_topic,
     )?;
-    let (columns, summary) = collect_columns(Scans::<_, PointColumns>::with_buffer(source, config)?, 0)?;
+    let (columns, summary) =
+        collect_columns(Scans::<_, PointColumns>::with_buffer(source, config)?, 0)?;
     Ok(Decoded {
         cloud: columns.into_cloud(),
         summary,

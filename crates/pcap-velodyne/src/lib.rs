@@ -60,8 +60,8 @@ pub use calib::Calibration;
 pub use columns::{FrameTimes, PointColumns, PointSink, ScanBuffer};
 pub use container::{ContainerKind, PacketFeed, PacketSource, SkipCounts};
 pub use decode::{
-    CloudBuilder, DecodeConfig, DecodeSummary, Decoded, decode_columns, decode_file, decode_into, decode_reader,
-    iso_utc, summarize_file, to_unix_utc,
+    CloudBuilder, DecodeConfig, DecodeSummary, Decoded, decode_columns, decode_file, decode_into,
+    decode_reader, iso_utc, summarize_file, to_unix_utc,
 };
 pub use error::{Error, Result};
 pub use packet::{AzimuthInterpolation, DataPacket, PacketDecoder, Point, firing_azimuths};

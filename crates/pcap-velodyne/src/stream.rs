@@ -463,8 +463,7 @@ impl StreamDecoder {
         for mode in [ReturnMode::Strongest, ReturnMode::Last, ReturnMode::Dual] {
             let n = self.mode_packets[mode as usize];
             if n > 0 {
-                s.return_modes
-                    .insert(format!("{mode:?}").to_lowercase(), n);
+                s.return_modes.insert(format!("{mode:?}").to_lowercase(), n);
             }
         }
         s.hour_rollovers = self.unwrap.rollovers;
@@ -592,7 +591,8 @@ impl<R: Read, B: ScanBuffer> Scans<R, B> {
     /// capture's points, not one rotation).
     pub fn gather(mut self, min_points: usize, capacity: usize) -> Self {
         self.min_points = min_points;
-        self.buf.reserve_points(capacity.saturating_sub(self.buf.point_count()));
+        self.buf
+            .reserve_points(capacity.saturating_sub(self.buf.point_count()));
         self.last_scan_len = self.last_scan_len.max(capacity);
         self
     }
@@ -644,11 +644,7 @@ impl<R: Read, B: ScanBuffer> Scans<R, B> {
         self.dec.note_points(&done);
         // Frames never decrease: the rotations of the scan are its runs of equal frames.
         let (first, last) = (done.frame_at(0), done.frame_at(at - 1));
-        self.frames_seen += if first == last {
-            1
-        } else {
-            done.frame_runs()
-        };
+        self.frames_seen += if first == last { 1 } else { done.frame_runs() };
         self.frame_range = Some(match self.frame_range {
             None => [first, last],
             Some([a, _]) => [a, last],

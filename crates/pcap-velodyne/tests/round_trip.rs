@@ -547,7 +547,12 @@ fn gathered_scans_and_the_summary_only_decode_equal_the_rotations() {
                     rotations.iter().flat_map(|r| r.points.iter()).collect();
                 assert_eq!(all.len(), n);
                 assert!(all == expect, "{} {frames:?} min {min}", path.display());
-                assert_eq!(g.summary(), summary, "{} {frames:?} min {min}", path.display());
+                assert_eq!(
+                    g.summary(),
+                    summary,
+                    "{} {frames:?} min {min}",
+                    path.display()
+                );
             }
             let (cols, s) = pcap_velodyne::decode_columns(&path, &cfg).unwrap();
             assert_eq!(cols.len(), n);
