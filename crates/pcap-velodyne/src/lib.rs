@@ -25,6 +25,10 @@
 //! azimuth's sine and cosine up in a table of the 36000 steps ([`calib::azimuth_sin_cos_table`]),
 //! precomputes every laser's geometry and the model's firing timings, and is monomorphised for
 //! the return mode and the sink; see `benches/decode` for the numbers against velodyne_decoder.
+//! [`Scans::gather`] decodes whole rotations straight into blocks of a chosen size (and
+//! [`decode_into`] a whole capture into the caller's [`ScanBuffer`]); [`summarize_file`] gives the
+//! summary of a decode that keeps only each point's frame and time (a first read for the span or
+//! the point count).
 //!
 //! ## Byte-level entry points (for fuzzing and for callers without files)
 //! Every stage takes bytes or any [`std::io::Read`], and bad input gives an [`Error`] naming the
