@@ -199,6 +199,78 @@ fn detect_writes_detections_cloud_and_metrics() {
     assert_eq!(masses, weighed);
 }
 
+/// `--cloud-points kept` writes the rows of the full labelled cloud whose points passed the
+/// reflectance threshold, each with its `input_index`; every other row of the full cloud reads
+/// −1 / −1.
+#[test]
+fn detect_cloud_points_kept_is_the_labelled_cloud_without_the_filtered_points() {
+    let dir = tempfile::tempdir().unwrap();
+    let (cp, _) = write_scene(dir.path(), "tree", 30, 4);
+    let (all, kept) = (dir.path().join("all.json"), dir.path().join("kept.json"));
+    for (o, mode) in [(&all, "all"), (&kept, "kept")] {
+        run_json(bin().args([
+            "detect",
+            cp.to_str().unwrap(),
+            "--preset",
+            "p4",
+            "--cloud-points",
+            mode,
+            "--json",
+            "-o",
+            o.to_str().unwrap(),
+        ]));
+    }
+    assert_eq!(std::fs::read(&all).unwrap(), std::fs::read(&kept).unwrap());
+    let a = pointcloud::io::read(&dir.path().join("all.clusters.ply"), None).unwrap();
+    let k = pointcloud::io::read(&dir.path().join("kept.clusters.ply"), None).unwrap();
+    let idx: Vec<usize> = k
+        .extra("input_index")
+        .unwrap()
+        .iter()
+        .map(|&i| i as usize)
+        .collect();
+    assert!(
+        !idx.is_empty() && idx.len() < a.len(),
+        "{} of {}",
+        idx.len(),
+        a.len()
+    );
+    assert!(idx.windows(2).all(|w| w[0] < w[1]));
+    let (ac, kc) = (a.cluster_id.clone().unwrap(), k.cluster_id.clone().unwrap());
+    let (ad, kd) = (
+        a.extra("detection_id").unwrap(),
+        k.extra("detection_id").unwrap(),
+    );
+    let mut in_kept = vec![false; a.len()];
+    for (j, &i) in idx.iter().enumerate() {
+        in_kept[i] = true;
+        assert_eq!(a.xyz[i], k.xyz[j], "point {i}");
+        assert_eq!((ac[i], ad[i]), (kc[j], kd[j]), "point {i}");
+    }
+    assert!(kc.iter().any(|&c| c >= 0));
+    for i in (0..a.len()).filter(|&i| !in_kept[i]) {
+        assert_eq!(
+            (ac[i], ad[i]),
+            (-1, -1.0),
+            "point {i} is not in the kept cloud"
+        );
+    }
+    let e = bin()
+        .args([
+            "detect",
+            cp.to_str().unwrap(),
+            "--cloud-points",
+            "some",
+            "-o",
+        ])
+        .arg(dir.path().join("x.json"))
+        .output()
+        .unwrap();
+    assert!(!e.status.success());
+    let msg = String::from_utf8_lossy(&e.stderr);
+    assert!(msg.contains("possible values: all, kept"), "{msg}");
+}
+
 #[test]
 fn train_then_detect_with_svms() {
     let dir = tempfile::tempdir().unwrap();

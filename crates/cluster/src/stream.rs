@@ -326,7 +326,7 @@ pub fn write_labelled(
 /// of `out` and an `input_index` column (the point's index in the merged input, which joins it
 /// back to the input files) to `dst` (format by extension, written atomically). The points that
 /// fail the threshold would all read −1 / −1 in [`write_labelled`]'s cloud: this is that cloud
-/// without them (a few per cent of the input on an orchard row), from memory, no second read.
+/// without them (15 % of the bytes on the simulated 11-tree row), from memory, no second read.
 pub fn write_labelled_kept(
     pre: &Prefiltered,
     out: &DetectOutput,

@@ -56,8 +56,9 @@ pub struct Args {
     no_cloud: bool,
     /// Points of the cloud with cluster ids: all (every input point, −1 where filtered out) or
     /// kept (only the points that passed the reflectance threshold, with an `input_index`
-    /// column that joins them back to the input: a few per cent of the bytes, no second read).
-    #[arg(long, value_name = "all|kept", default_value = "all")]
+    /// column that joins them back to the input: 15 % of the bytes on the simulated row, no
+    /// second read).
+    #[arg(long, value_name = "all|kept", default_value = "all", value_parser = ["all", "kept"])]
     cloud_points: String,
     /// Points read per chunk (memory: one chunk plus the points that pass the reflectance
     /// threshold; default 65536).
