@@ -30,22 +30,8 @@ fn json(out: &[u8]) -> serde_json::Value {
 }
 
 /// Waits for `child` until the deadline, killing it past that.
-fn wait(mut child: Child, what: &str) -> std::process::Output {
-    let t0 = Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if t0.elapsed() > DEADLINE {
-            let _ = child.kill();
-            let out = child.wait_with_output().unwrap();
-            panic!(
-                "{what} still running after {DEADLINE:?}: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+fn wait(child: Child, what: &str) -> std::process::Output {
+    support::wait_until(child, what, DEADLINE)
 }
 
 /// A running `decode --listen` and the addresses it bound.

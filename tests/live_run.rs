@@ -6,11 +6,13 @@
 //! the counters. The NMEA may also come over TCP. Every run binds port 0 on 127.0.0.1, stops by
 //! its idle timeout and is killed past a deadline.
 
+mod support;
+
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const DEADLINE: Duration = Duration::from_secs(240);
 
@@ -37,22 +39,8 @@ fn ok(o: Output, what: &str) -> Output {
 }
 
 /// Waits for `child` until the deadline, killing it past that.
-fn wait(mut child: Child, what: &str) -> Output {
-    let t0 = Instant::now();
-    loop {
-        if child.try_wait().unwrap().is_some() {
-            return child.wait_with_output().unwrap();
-        }
-        if t0.elapsed() > DEADLINE {
-            let _ = child.kill();
-            let out = child.wait_with_output().unwrap();
-            panic!(
-                "{what} still running after {DEADLINE:?}: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+fn wait(child: Child, what: &str) -> Output {
+    support::wait_until(child, what, DEADLINE)
 }
 
 /// `simulate --trees 2 --passes h1-e` once for every test of this file.

@@ -256,18 +256,7 @@ fn deleted_outputs_and_killed_steps_rerun_only_what_is_needed() {
     // gone, a half-written temporary one left by a process that is gone); a final file deleted.
     std::fs::remove_file(a.join("steps/row_1/detect/fruit.json")).unwrap();
     std::fs::remove_dir_all(a.join("steps/row_2/canopy")).unwrap();
-    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
-    let host: String = host
-        .trim()
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '.' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let host = orchard::steps::host();
     let leftover = a.join(format!("steps/row_2/.canopy.tmp-{host}-{}-0", i32::MAX));
     std::fs::create_dir_all(&leftover).unwrap();
     std::fs::write(leftover.join("canopy.json"), b"[{\"poi").unwrap();

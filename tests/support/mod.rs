@@ -99,3 +99,27 @@ pub fn assert_has_keys(m: &serde_json::Value, keys: &[&str]) {
         assert!(m.get(key).is_some(), "metrics lack {key}: {m}");
     }
 }
+
+/// Waits for `child` (its stdout/stderr piped) for at most `deadline`, killing it past that
+/// with its stderr in the panic message.
+pub fn wait_until(
+    mut child: std::process::Child,
+    what: &str,
+    deadline: std::time::Duration,
+) -> std::process::Output {
+    let t0 = std::time::Instant::now();
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if t0.elapsed() > deadline {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "{what} still running after {deadline:?}: {}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}

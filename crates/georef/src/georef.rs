@@ -17,7 +17,7 @@
 
 use crate::config::{GeorefConfig, Interpolation, Orientation};
 use crate::error::{Error, Result};
-use crate::filter::Removed;
+use crate::filter::{Removed, SensorFilters};
 use crate::mount::{Attitude, apply};
 use crate::summary::{AttitudeReport, BoundingBox, GeorefSummary, PointCounts, TravelReport};
 use crate::time::{Span, iso_utc};
@@ -64,6 +64,75 @@ struct BlockOut {
     xyz: Vec<[f32; 3]>,
     counts: PointCounts,
     bbox: Option<BoundingBox>,
+}
+
+impl BlockOut {
+    /// An empty unit of `len` input points at `base`, `xyz_capacity` output positions reserved.
+    fn new(base: usize, len: usize, xyz_capacity: usize) -> BlockOut {
+        BlockOut {
+            base,
+            len,
+            kept: Vec::with_capacity(len),
+            xyz: Vec::with_capacity(xyz_capacity),
+            counts: PointCounts {
+                input: len as u64,
+                ..Default::default()
+            },
+            bbox: None,
+        }
+    }
+}
+
+/// What point mode needs to pose one point (borrowed from a [`Georeferencer`]).
+struct PointPoser<'a> {
+    filters: SensorFilters,
+    lever_arm: [f64; 3],
+    max_gap_s: f64,
+    time_offset_s: f64,
+    track: &'a Track,
+    rots: &'a [[[f64; 3]; 3]],
+    origin: [f64; 3],
+}
+
+impl PointPoser<'_> {
+    /// The output position (relative to the origin) of sensor point `p` taken at `t`, or
+    /// `None` with the reason counted in `counts`. The times are sorted in a capture: the
+    /// track cursor `hint` moves forward (one comparison per point; a binary search only on a
+    /// jump).
+    #[inline]
+    fn pose(
+        &self,
+        p: [f32; 3],
+        t: f64,
+        hint: &mut usize,
+        counts: &mut PointCounts,
+    ) -> Option<[f32; 3]> {
+        if let Some(r) = self.filters.test(p) {
+            count_removed(counts, r);
+            return None;
+        }
+        match self
+            .track
+            .locate(t + self.time_offset_s, self.max_gap_s, *hint)
+        {
+            Locate::At { k, w } => {
+                *hint = k;
+                let a = self.track.lerp(k, w);
+                let o = self.origin;
+                let a = [a[0] - o[0], a[1] - o[1], a[2] - o[2]];
+                let q = apply(&self.rots[k], p.map(f64::from), self.lever_arm, a);
+                Some([q[0] as f32, q[1] as f32, q[2] as f32])
+            }
+            Locate::Gap => {
+                counts.dropped_gap += 1;
+                None
+            }
+            Locate::Outside => {
+                counts.dropped_outside_track += 1;
+                None
+            }
+        }
+    }
 }
 
 fn count_removed(c: &mut PointCounts, r: Removed) {
@@ -427,48 +496,34 @@ impl Georeferencer {
         self.compact(c, &[])
     }
 
+    /// The per-point pose of point mode: filters, track and rotations of this georeferencer.
+    fn poser(&self) -> PointPoser<'_> {
+        PointPoser {
+            filters: self.cfg.filters,
+            lever_arm: self.cfg.lever_arm_m,
+            max_gap_s: self.cfg.max_gap_s,
+            time_offset_s: self.cfg.time_offset_s,
+            track: &self.track,
+            rots: &self.rots,
+            origin: self.origin,
+        }
+    }
+
     fn process_points(&mut self, c: &PointCloud) -> PointCloud {
         let times = c.time.as_ref().expect("checked");
-        let off = self.cfg.time_offset_s;
-        let (f, tau, gap) = (self.cfg.filters, self.cfg.lever_arm_m, self.cfg.max_gap_s);
-        let (track, rots, origin) = (&self.track, &self.rots, self.origin);
+        let poser = self.poser();
         let outs: Vec<BlockOut> = c
             .xyz
             .par_chunks(BLOCK)
             .zip(times.par_chunks(BLOCK))
             .enumerate()
             .map(|(b, (xyz, t))| {
-                let mut o = BlockOut {
-                    base: b * BLOCK,
-                    len: xyz.len(),
-                    kept: Vec::with_capacity(xyz.len()),
-                    xyz: Vec::with_capacity(xyz.len()),
-                    counts: PointCounts {
-                        input: xyz.len() as u64,
-                        ..Default::default()
-                    },
-                    bbox: None,
-                };
-                // The times are sorted in a capture: the track cursor `hint` moves forward
-                // (one comparison per point; a binary search only on a jump).
+                let mut o = BlockOut::new(b * BLOCK, xyz.len(), xyz.len());
                 let mut hint = 1;
                 for i in 0..xyz.len() {
-                    if let Some(r) = f.test(xyz[i]) {
-                        count_removed(&mut o.counts, r);
-                        continue;
-                    }
-                    match track.locate(t[i] + off, gap, hint) {
-                        Locate::At { k, w } => {
-                            hint = k;
-                            let a = track.lerp(k, w);
-                            let a = [a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]];
-                            let p = xyz[i].map(f64::from);
-                            let q = apply(&rots[k], p, tau, a);
-                            o.xyz.push([q[0] as f32, q[1] as f32, q[2] as f32]);
-                            o.kept.push(i as u32);
-                        }
-                        Locate::Gap => o.counts.dropped_gap += 1,
-                        Locate::Outside => o.counts.dropped_outside_track += 1,
+                    if let Some(q) = poser.pose(xyz[i], t[i], &mut hint, &mut o.counts) {
+                        o.xyz.push(q);
+                        o.kept.push(i as u32);
                     }
                 }
                 o.counts.output = o.xyz.len() as u64;
@@ -483,9 +538,7 @@ impl Georeferencer {
     /// (a kept point's output index never exceeds its input index), then compacting every
     /// column in place.
     fn process_points_in_place(&mut self, mut c: PointCloud) -> PointCloud {
-        let off = self.cfg.time_offset_s;
-        let (f, tau, gap) = (self.cfg.filters, self.cfg.lever_arm_m, self.cfg.max_gap_s);
-        let (track, rots, origin) = (&self.track, &self.rots, self.origin);
+        let poser = self.poser();
         let times = c.time.as_ref().expect("checked");
         let outs: Vec<BlockOut> = c
             .xyz
@@ -493,36 +546,12 @@ impl Georeferencer {
             .zip(times.par_chunks(BLOCK))
             .enumerate()
             .map(|(b, (xyz, t))| {
-                let mut o = BlockOut {
-                    base: b * BLOCK,
-                    len: xyz.len(),
-                    kept: Vec::with_capacity(xyz.len()),
-                    xyz: Vec::new(),
-                    counts: PointCounts {
-                        input: xyz.len() as u64,
-                        ..Default::default()
-                    },
-                    bbox: None,
-                };
-                // As `process_points`: the track cursor `hint` moves forward.
+                let mut o = BlockOut::new(b * BLOCK, xyz.len(), 0);
                 let mut hint = 1;
                 for i in 0..xyz.len() {
-                    let p = xyz[i];
-                    if let Some(r) = f.test(p) {
-                        count_removed(&mut o.counts, r);
-                        continue;
-                    }
-                    match track.locate(t[i] + off, gap, hint) {
-                        Locate::At { k, w } => {
-                            hint = k;
-                            let a = track.lerp(k, w);
-                            let a = [a[0] - origin[0], a[1] - origin[1], a[2] - origin[2]];
-                            let q = apply(&rots[k], p.map(f64::from), tau, a);
-                            xyz[o.kept.len()] = [q[0] as f32, q[1] as f32, q[2] as f32];
-                            o.kept.push(i as u32);
-                        }
-                        Locate::Gap => o.counts.dropped_gap += 1,
-                        Locate::Outside => o.counts.dropped_outside_track += 1,
+                    if let Some(q) = poser.pose(xyz[i], t[i], &mut hint, &mut o.counts) {
+                        xyz[o.kept.len()] = q;
+                        o.kept.push(i as u32);
                     }
                 }
                 let n = o.kept.len();

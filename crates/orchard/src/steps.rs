@@ -260,8 +260,9 @@ impl Drop for RemoveOnDrop {
     }
 }
 
-/// This host's name as it goes into a folder name (`[A-Za-z0-9._]`).
-fn host() -> String {
+/// This host's name as it goes into a step's temporary folder name (`[A-Za-z0-9._]`):
+/// `.<step>.tmp-<host>-<pid>-<n>`.
+pub fn host() -> String {
     static HOST: std::sync::OnceLock<String> = std::sync::OnceLock::new();
     HOST.get_or_init(|| {
         let raw = std::fs::read_to_string("/proc/sys/kernel/hostname")

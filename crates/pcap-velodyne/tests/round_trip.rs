@@ -14,7 +14,7 @@ use pcap_velodyne::{
 };
 use pointcloud::TimeReference;
 use std::io::Cursor;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A deterministic "scene": range [m] seen by `laser` at azimuth `a` [°] (0 = no return).
 fn scene_range(laser: usize, a: f64, salt: u32) -> f32 {
@@ -445,16 +445,24 @@ fn mcap_bytes_are_identical_across_writes() {
     assert!(ids.len() == 2 && ids[0] < ids[1], "{ids:?}");
 }
 
-#[test]
-fn column_scans_equal_struct_scans_whole_and_windowed() {
+/// Frame windows the scan tests decode with.
+const FRAME_WINDOWS: [Option<[u32; 2]>; 3] = [None, Some([3, 6]), Some([0, 1])];
+
+/// The real GRAP sample and a synthetic dual-return VLP-16 capture written into `dir`.
+fn scan_inputs(dir: &Path) -> [PathBuf; 2] {
     let grap = support::shared_data("real/GRAP-UdL-AT_MTLS_velodyne_data_20frames_sample.pcap");
-    let dir = tempfile::tempdir().unwrap();
     let t0 = 2_000_000_000u64;
-    let dual = dir.path().join("dual.pcap");
+    let dual = dir.join("dual.pcap");
     let cap = synth(Model::Vlp16, ReturnMode::Dual, 400, t0, HOUR0 + 2000.0);
     std::fs::write(&dual, write_pcap(&cap, t0, true)).unwrap();
-    for path in [grap, dual] {
-        for frames in [None, Some([3, 6]), Some([0, 1])] {
+    [grap, dual]
+}
+
+#[test]
+fn column_scans_equal_struct_scans_whole_and_windowed() {
+    let dir = tempfile::tempdir().unwrap();
+    for path in scan_inputs(dir.path()) {
+        for frames in FRAME_WINDOWS {
             let cfg = DecodeConfig {
                 frames,
                 ..DecodeConfig::default()
@@ -498,14 +506,9 @@ fn gathered_scans_and_the_summary_only_decode_equal_the_rotations() {
     // Issue 21's fast paths: rotations gathered into blocks (`Scans::gather`) are the
     // concatenation of the rotations, in blocks cut where the rotations reach the size;
     // `summarize_file` reports the summary of the full decode field for field.
-    let grap = support::shared_data("real/GRAP-UdL-AT_MTLS_velodyne_data_20frames_sample.pcap");
     let dir = tempfile::tempdir().unwrap();
-    let t0 = 2_000_000_000u64;
-    let dual = dir.path().join("dual.pcap");
-    let cap = synth(Model::Vlp16, ReturnMode::Dual, 400, t0, HOUR0 + 2000.0);
-    std::fs::write(&dual, write_pcap(&cap, t0, true)).unwrap();
-    for path in [grap, dual] {
-        for frames in [None, Some([3, 6]), Some([0, 1])] {
+    for path in scan_inputs(dir.path()) {
+        for frames in FRAME_WINDOWS {
             let cfg = DecodeConfig {
                 frames,
                 ..DecodeConfig::default()

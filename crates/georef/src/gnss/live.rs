@@ -381,14 +381,7 @@ impl OnlineNmea {
     /// An empty track: `cfg` gives the zone and the NMEA height, `window_s` how much of the
     /// track is kept.
     pub fn new(cfg: &GnssConfig, window_s: f64) -> Result<OnlineNmea> {
-        let cfg_zone = match &cfg.utm_zone {
-            Some(z) => Some(UtmZone::parse(z).ok_or_else(|| {
-                Error::Config(format!(
-                    "gnss.utm_zone {z:?}: expected a zone like \"31N\" or \"19S\""
-                ))
-            })?),
-            None => None,
-        };
+        let cfg_zone = super::config_zone(cfg)?;
         Ok(OnlineNmea {
             height: cfg.nmea_height,
             cfg_zone,

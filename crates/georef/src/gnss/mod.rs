@@ -226,18 +226,25 @@ pub fn read_fixes(path: &Path, cfg: &GnssConfig) -> Result<(RawFixes, GnssFormat
     Ok((raw, format))
 }
 
+/// The `gnss.utm_zone` of `cfg`, parsed (`None` when not given).
+pub(crate) fn config_zone(cfg: &GnssConfig) -> Result<Option<UtmZone>> {
+    cfg.utm_zone
+        .as_ref()
+        .map(|z| {
+            UtmZone::parse(z).ok_or_else(|| {
+                Error::Config(format!(
+                    "gnss.utm_zone {z:?}: expected a zone like \"31N\" or \"19S\""
+                ))
+            })
+        })
+        .transpose()
+}
+
 /// Reads, dates, projects and checks a GNSS track. `anchor_unix` is a Unix time of the LiDAR data
 /// (its first point), used to date tracks that carry only times of day.
 pub fn load_track(path: &Path, cfg: &GnssConfig, anchor_unix: f64) -> Result<(Track, TrackReport)> {
     let (raw, format) = read_fixes(path, cfg)?;
-    let cfg_zone = match &cfg.utm_zone {
-        Some(z) => Some(UtmZone::parse(z).ok_or_else(|| {
-            Error::Config(format!(
-                "gnss.utm_zone {z:?}: expected a zone like \"31N\" or \"19S\""
-            ))
-        })?),
-        None => None,
-    };
+    let cfg_zone = config_zone(cfg)?;
     let date_from_lidar = raw.kind == TimeKind::OfDay;
     let times = match raw.kind {
         TimeKind::Unix => raw.times.clone(),
